@@ -1,0 +1,74 @@
+"""Discretisation of the physical observation (weight, day) into a state index.
+
+The paper's state is the pair (weight bin, time bin) with resolutions dw (g)
+and dt (days). Weight bins start at ``w_min`` (the stocking weight by default)
+and are ``dw`` wide; the last bin also holds every weight above ``w_max`` and
+weights below ``w_min`` fall in the first. Time bins are ``dt`` steps wide;
+steps past the culture period fall in the last time bin. The flat state index
+is ``t_bin * n_wbins + w_bin``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+Array = jax.Array
+
+
+class Discretiser(NamedTuple):
+    """Static description of the state grid (hashable)."""
+
+    dw: float  # weight resolution, g
+    dt: int  # time resolution, steps (days)
+    w_min: float  # lower edge of the first weight bin, g
+    n_wbins: int  # number of weight bins
+    n_tbins: int  # number of time bins
+
+    @property
+    def n_states(self) -> int:
+        return self.n_wbins * self.n_tbins
+
+
+def make(dw: float, dt: int, w_min: float, w_max: float, horizon: int) -> Discretiser:
+    """Grid of bins ``dw`` g wide over [w_min, w_max] and ``dt`` days wide over 0..horizon.
+
+    The weight grid has ceil((w_max - w_min) / dw) + 1 bins, so that the top one
+    is open-ended above ``w_max``; the time grid has horizon // dt + 1 bins (the
+    last holds the terminal step).
+    """
+    if not (math.isfinite(dw) and dw > 0):
+        raise ValueError(f"discretise.dw={dw} must be a positive number of grams")
+    if not (float(dt).is_integer() and dt >= 1):
+        raise ValueError(f"discretise.dt={dt} must be a whole number of days >= 1")
+    if not w_max > w_min > 0:
+        raise ValueError(f"need 0 < w_min < w_max, got w_min={w_min}, w_max={w_max}")
+    if horizon < 1:
+        raise ValueError(f"horizon={horizon} must be >= 1 step")
+    n_wbins = math.ceil((w_max - w_min) / dw) + 1
+    n_tbins = int(horizon) // int(dt) + 1
+    return Discretiser(float(dw), int(dt), float(w_min), n_wbins, n_tbins)
+
+
+def weight_bin(w: Array, grid: Discretiser) -> Array:
+    """Weight bin index in [0, n_wbins), int32."""
+    idx = jnp.floor((w - grid.w_min) / grid.dw).astype(jnp.int32)
+    return jnp.clip(idx, 0, grid.n_wbins - 1)
+
+
+def time_bin(t: Array, grid: Discretiser) -> Array:
+    """Time bin index in [0, n_tbins), int32, for integer step ``t``."""
+    return jnp.minimum(t // grid.dt, grid.n_tbins - 1).astype(jnp.int32)
+
+
+def state_index(w: Array, t: Array, grid: Discretiser) -> Array:
+    """Flat state index ``t_bin * n_wbins + w_bin``, int32."""
+    return time_bin(t, grid) * grid.n_wbins + weight_bin(w, grid)
+
+
+def is_last_bins(w: Array, t: Array, grid: Discretiser) -> Array:
+    """True where the state is in the last time bin and the last weight bin."""
+    return (time_bin(t, grid) == grid.n_tbins - 1) & (weight_bin(w, grid) == grid.n_wbins - 1)

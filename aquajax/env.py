@@ -1,0 +1,237 @@
+"""Cage and tank systems as pure, gymnax-style environments.
+
+One step is one decision (a day): the chosen feeding level (and, for tanks, the
+water temperature) is held while the growth ODE advances ``step_days`` days.
+
+- **cage**: action = index of a feeding level on ``feed_levels``; the
+  temperature is exogenous (``forcing.T``).
+- **tank**: action = ``i_feed * n_temp + i_temp``, the product grid of
+  ``feed_levels`` and ``temperatures``.
+
+DO and UIA come from the forcing profile for both. Observations are physical
+(weight g, step, reference weight g); the state index is the job of
+:mod:`aquajax.discretise`. ``reset(key, params)`` and
+``step(key, state, action, params)`` batch with ``jax.vmap``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from aquajax import growth, rewards
+from aquajax.forcing import Forcing
+
+Array = jax.Array
+
+SYSTEMS = ("cage", "tank")
+
+
+class EnvConfig(NamedTuple):
+    """Static (shape- and branch-setting) settings of an environment; hashable."""
+
+    system: str  # "cage" or "tank"
+    n_feed: int  # number of feeding levels
+    n_temp: int  # number of temperature levels (1 for cages)
+    horizon: int  # steps in the culture period (days from first to last reference day)
+    reward: str = "l2"  # "l2", "l2_l1" or "l1"
+    reward_timing: str = "current"  # error at the state's weight ("current") or after the step ("next")
+    substeps: int = 1  # integrator sub-steps per decision
+    integrator: str = "euler"  # "euler" or "rk4"
+
+    @property
+    def n_actions(self) -> int:
+        return self.n_feed * self.n_temp
+
+
+class EnvParams(NamedTuple):
+    """Numeric settings of an environment (pytree; leaves may be batched)."""
+
+    growth: growth.GrowthParams
+    forcing: Forcing  # per-step water conditions, (D,) each
+    w_ref: Array  # (D,), reference weight at each step, g
+    w0: Array  # (), stocking weight, g
+    feed_levels: Array  # (n_feed,), relative feeding levels in (0, 1]
+    temperatures: Array  # (n_temp,), tank temperatures, degC (ignored for cages)
+    lam: Array  # (), feed penalty of the reward
+    step_days: Array  # (), days integrated per decision (paper 1; authors' code 7)
+
+
+class EnvState(NamedTuple):
+    w: Array  # (), weight, g
+    t: Array  # (), int32, step index (0 = first reference day)
+    feed: Array  # (), cumulative feed, g per fish
+
+
+class Obs(NamedTuple):
+    w: Array  # (), weight, g
+    t: Array  # (), int32, step index
+    w_ref: Array  # (), reference weight at step t, g
+
+
+class StepInfo(NamedTuple):
+    f: Array  # (), feeding level applied
+    T: Array  # (), temperature applied, degC
+    ration: Array  # (), feed given this step, g per fish
+    error: Array  # (), relative tracking error that entered the reward
+
+
+def check_config(config: EnvConfig) -> None:
+    """Raise ValueError (one line) on an unusable static configuration."""
+    if config.system not in SYSTEMS:
+        raise ValueError(f"unknown system {config.system!r}; allowed: {list(SYSTEMS)}")
+    if config.n_feed < 2:
+        raise ValueError(f"feeding grid needs >= 2 levels, got n_feed={config.n_feed}")
+    if config.system == "tank" and config.n_temp < 2:
+        raise ValueError(f"tank temperature grid needs >= 2 levels, got n_temp={config.n_temp}")
+    if config.system == "cage" and config.n_temp != 1:
+        raise ValueError(f"cages have no temperature action: n_temp={config.n_temp} must be 1")
+    if config.reward not in rewards.REWARDS:
+        raise ValueError(f"unknown reward {config.reward!r}; allowed: {list(rewards.REWARDS)}")
+    if config.reward_timing not in rewards.TIMINGS:
+        raise ValueError(
+            f"unknown reward_timing {config.reward_timing!r}; allowed: {list(rewards.TIMINGS)}"
+        )
+    if config.integrator not in growth.INTEGRATORS:
+        raise ValueError(
+            f"unknown integrator {config.integrator!r}; allowed: {list(growth.INTEGRATORS)}"
+        )
+    if config.substeps < 1:
+        raise ValueError(f"substeps={config.substeps} must be >= 1")
+    if config.horizon < 1:
+        raise ValueError(f"horizon={config.horizon} must be >= 1")
+
+
+def feed_grid(n: int, low: float = 0.01, high: float = 1.0) -> np.ndarray:
+    """``n`` evenly spaced feeding levels in [low, high] within (0, 1]."""
+    if n < 2:
+        raise ValueError(f"feeding grid needs >= 2 levels, got {n}")
+    if not 0 < low < high <= 1:
+        raise ValueError(f"feeding levels must satisfy 0 < low < high <= 1, got [{low}, {high}]")
+    return np.linspace(low, high, n, dtype=np.float32)
+
+
+def temperature_grid(n: int, low: float, high: float, params: growth.GrowthParams) -> np.ndarray:
+    """``n`` evenly spaced tank temperatures in [low, high] within [Tmin, Tmax] of ``params``."""
+    if n < 2:
+        raise ValueError(f"temperature grid needs >= 2 levels, got {n}")
+    if not low < high:
+        raise ValueError(f"temperature grid needs low < high, got [{low}, {high}]")
+    if low < params.Tmin or high > params.Tmax:
+        raise ValueError(
+            f"temperature grid [{low}, {high}] C lies outside the growth preset's "
+            f"[Tmin, Tmax] = [{params.Tmin}, {params.Tmax}] C"
+        )
+    return np.linspace(low, high, n, dtype=np.float32)
+
+
+def _at(x: Array, t: Array) -> Array:
+    """x[t] with t clamped to the last index (steps past the end read the last value)."""
+    return x[jnp.minimum(t, x.shape[-1] - 1)]
+
+
+def observe(state: EnvState, params: EnvParams) -> Obs:
+    return Obs(w=state.w, t=state.t, w_ref=_at(params.w_ref, state.t))
+
+
+def reset(key: Array, params: EnvParams) -> tuple[Obs, EnvState]:
+    """Stock a fish at ``w0`` on step 0. ``key`` is unused (deterministic start)."""
+    del key
+    w0 = jnp.asarray(params.w0, jnp.float32)
+    state = EnvState(w=w0, t=jnp.zeros((), jnp.int32), feed=jnp.zeros((), jnp.float32))
+    return observe(state, params), state
+
+
+def controls(action: Array, state: EnvState, params: EnvParams, config: EnvConfig):
+    """Feeding level and temperature (degC) that ``action`` applies in ``state``."""
+    f = params.feed_levels[action // config.n_temp]
+    if config.system == "tank":
+        T = params.temperatures[action % config.n_temp]
+    else:
+        T = _at(params.forcing.T, state.t)
+    return f, T
+
+
+def step(
+    key: Array, state: EnvState, action: Array, params: EnvParams, config: EnvConfig
+) -> tuple[Obs, EnvState, Array, Array, StepInfo]:
+    """Apply ``action`` for one decision step.
+
+    Returns ``(obs, state, reward, done, info)``; ``done`` is True once the
+    culture period (``config.horizon`` steps) is over.
+    """
+    del key
+    f, T = controls(action, state, params, config)
+    DO = _at(params.forcing.DO, state.t)
+    UIA = _at(params.forcing.UIA, state.t)
+    w_next = growth.integrate(
+        state.w, f, T, DO, UIA, params.growth, params.step_days, config.substeps, config.integrator
+    )
+    ration = growth.daily_ration(state.w, f, params.growth) * params.step_days
+    t_next = state.t + 1
+    if config.reward_timing == "current":
+        error = rewards.tracking_error(state.w, _at(params.w_ref, state.t))
+    else:
+        error = rewards.tracking_error(w_next, _at(params.w_ref, t_next))
+    r = rewards.reward(config.reward, error, f, params.lam)
+    new_state = EnvState(w=w_next, t=t_next, feed=state.feed + ration)
+    done = t_next >= config.horizon
+    return observe(new_state, params), new_state, r, done, StepInfo(f=f, T=T, ration=ration, error=error)
+
+
+def make_params(
+    growth_params: growth.GrowthParams,
+    w_ref: np.ndarray,
+    forcing: Forcing,
+    feed_levels: np.ndarray,
+    temperatures: np.ndarray | None = None,
+    lam: float = 0.5,
+    step_days: float = 1.0,
+) -> EnvParams:
+    """Validated :class:`EnvParams` (host side, before anything is jitted).
+
+    Args:
+      growth_params: growth coefficients (``growth.preset(...)``).
+      w_ref: (D,) reference weight per step, g; ``w_ref[0]`` is the stocking weight.
+      forcing: water conditions per step (at least one value).
+      feed_levels: (n_feed,) feeding levels, each in (0, 1].
+      temperatures: (n_temp,) tank temperatures within [Tmin, Tmax]; None for cages.
+      lam: feed penalty lambda >= 0.
+      step_days: days integrated per decision, > 0.
+    """
+    w_ref = np.asarray(w_ref, np.float32)
+    feed_levels = np.asarray(feed_levels, np.float32)
+    if w_ref.ndim != 1 or len(w_ref) < 2 or np.any(~np.isfinite(w_ref)) or np.any(w_ref <= 0):
+        raise ValueError("reference weights must be a 1-D array of >= 2 finite values > 0 g")
+    if feed_levels.ndim != 1 or len(feed_levels) < 2:
+        raise ValueError(f"feeding grid needs >= 2 levels, got shape {feed_levels.shape}")
+    bad = feed_levels[(feed_levels <= 0) | (feed_levels > 1) | ~np.isfinite(feed_levels)]
+    if bad.size:
+        raise ValueError(f"feeding level {float(bad[0])} is outside the allowed range (0, 1]")
+    if temperatures is None:
+        temperatures = np.full(1, growth_params.Topt, np.float32)
+    temperatures = np.asarray(temperatures, np.float32)
+    out = temperatures[(temperatures < growth_params.Tmin) | (temperatures > growth_params.Tmax)]
+    if out.size:
+        raise ValueError(
+            f"temperature {float(out[0])} C is outside the growth preset's [Tmin, Tmax] = "
+            f"[{growth_params.Tmin}, {growth_params.Tmax}] C"
+        )
+    if not (np.isfinite(lam) and lam >= 0):
+        raise ValueError(f"reward lambda={lam} must be >= 0")
+    if not (np.isfinite(step_days) and step_days > 0):
+        raise ValueError(f"step_days={step_days} must be > 0")
+    as32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
+    return EnvParams(
+        growth=jax.tree_util.tree_map(as32, growth_params),
+        forcing=jax.tree_util.tree_map(as32, forcing),
+        w_ref=as32(w_ref),
+        w0=as32(w_ref[0]),
+        feed_levels=as32(feed_levels),
+        temperatures=as32(temperatures),
+        lam=as32(lam),
+        step_days=as32(step_days),
+    )

@@ -1,0 +1,56 @@
+"""Greedy evaluation of trained Q-tables: a rollout over the culture period, and its metrics.
+
+The rollout starts at the stocking weight and follows the table's greedy action
+in every state for the ``horizon`` steps of the culture period (whatever the
+training's episode end), so every run is judged on the same days.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from aquajax import discretise, env, metrics, qlearning
+from aquajax.discretise import Discretiser
+
+Array = jax.Array
+
+
+class Rollout(NamedTuple):
+    w: Array  # (D,), weight on each day, g (w[0] the stocking weight)
+    w_ref: Array  # (D,), reference weight on each day, g
+    f: Array  # (D - 1,), feeding level applied on each step
+    T: Array  # (D - 1,), temperature on each step, degC
+    ration: Array  # (D - 1,), feed given on each step, g per fish
+    action: Array  # (D - 1,), int32, action index
+
+
+def greedy_rollout(q: Array, params: env.EnvParams, config: env.EnvConfig, grid: Discretiser) -> Rollout:
+    """Follow the greedy policy of ``q`` ((S * A,) or (S, A)) for ``config.horizon`` steps."""
+    table = q.reshape(grid.n_states, config.n_actions)
+
+    def body(state: env.EnvState, _):
+        s = discretise.state_index(state.w, state.t, grid)
+        action = jnp.argmax(table[s]).astype(jnp.int32)
+        _, nxt, _, _, info = env.step(None, state, action, params, config)
+        return nxt, (nxt.w, info.f, info.T, info.ration, action)
+
+    _, start = env.reset(None, params)
+    _, (w, f, T, ration, action) = jax.lax.scan(body, start, None, length=config.horizon)
+    w = jnp.concatenate([start.w[None], w])
+    steps = jnp.arange(config.horizon + 1)
+    w_ref = params.w_ref[jnp.minimum(steps, params.w_ref.shape[-1] - 1)]
+    return Rollout(w=w, w_ref=w_ref, f=f, T=T, ration=ration, action=action)
+
+
+def evaluate(q: Array, params: env.EnvParams, config: env.EnvConfig, grid: Discretiser):
+    """Greedy rollout of one table and its :func:`metrics.summary`."""
+    rollout = greedy_rollout(q, params, config, grid)
+    return rollout, metrics.summary(rollout.w, rollout.w_ref, rollout.ration)
+
+
+def greedy_actions(q: Array, config: env.EnvConfig, grid: Discretiser) -> Array:
+    """Greedy action per state, (S,) int32."""
+    return qlearning.greedy_policy(q.reshape(grid.n_states, config.n_actions))

@@ -1,0 +1,64 @@
+"""Exogenous water conditions over the culture period, one value per step.
+
+A :class:`Forcing` holds the water temperature (degC), dissolved oxygen and
+un-ionised ammonia (mg/l) seen on each decision step. The default is the
+paper's simulation setting: constant 29.7 C and non-limiting DO and UIA
+(sigma = v = 1). Arrays longer than an episode are fine; a step past the end
+reads the last value.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import numpy as np
+
+Array = jax.Array
+
+DEFAULT_TEMPERATURE = 29.7  # degC, the paper's cage temperature
+DEFAULT_DO = 5.0  # mg/l, above DOcrit = 1.0 (non-limiting)
+DEFAULT_UIA = 0.0  # mg/l, below UIAcrit = 0.06 (non-limiting)
+
+
+class Forcing(NamedTuple):
+    """Water conditions per step (leaves may carry leading batch axes)."""
+
+    T: Array  # (D,), degC
+    DO: Array  # (D,), mg/l
+    UIA: Array  # (D,), mg/l
+
+
+def constant(
+    n_days: int,
+    T: float = DEFAULT_TEMPERATURE,
+    DO: float = DEFAULT_DO,
+    UIA: float = DEFAULT_UIA,
+) -> Forcing:
+    """Constant conditions for ``n_days`` steps."""
+    if n_days < 1:
+        raise ValueError(f"forcing length n_days={n_days} must be >= 1")
+    for name, value in (("DO", DO), ("UIA", UIA)):
+        if not np.isfinite(value) or value < 0:
+            raise ValueError(f"forcing {name}={value} must be a finite value >= 0 mg/l")
+    if not np.isfinite(T):
+        raise ValueError(f"forcing temperature T={T} must be finite")
+    full = lambda x: np.full(n_days, float(x), np.float32)  # noqa: E731
+    return Forcing(T=full(T), DO=full(DO), UIA=full(UIA))
+
+
+def profile(T, DO=None, UIA=None) -> Forcing:
+    """Forcing from per-day sequences (DO and UIA default to non-limiting values)."""
+    T = np.asarray(T, np.float32)
+    if T.ndim != 1 or len(T) < 1:
+        raise ValueError(f"temperature profile must be a non-empty 1-D sequence, got shape {T.shape}")
+    DO = np.full_like(T, DEFAULT_DO) if DO is None else np.asarray(DO, np.float32)
+    UIA = np.full_like(T, DEFAULT_UIA) if UIA is None else np.asarray(UIA, np.float32)
+    for name, arr in (("DO", DO), ("UIA", UIA)):
+        if arr.shape != T.shape:
+            raise ValueError(f"{name} profile shape {arr.shape} differs from temperature's {T.shape}")
+        if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+            raise ValueError(f"{name} profile must hold finite values >= 0 mg/l")
+    if not np.all(np.isfinite(T)):
+        raise ValueError("temperature profile must hold finite values")
+    return Forcing(T=T, DO=DO, UIA=UIA)

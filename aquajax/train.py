@@ -1,0 +1,321 @@
+"""Batched tabular Q-learning trainer (paper Algorithm 1).
+
+``make_train(static)`` returns pure functions over **one run** (one Q-table fed
+by ``static.n_envs`` parallel environments); the caller maps them over a batch
+axis of runs (seeds x hyperparameter points) with ``jax.vmap``, so a whole grid
+of numeric hyperparameters is one compilation:
+
+    init, run_chunk, train = make_train(static)
+    out = jax.jit(jax.vmap(train))(keys, params)        # keys (R,), params leaves (R, ...)
+
+Training proceeds in chunks of ``static.chunk`` episodes (``lax.scan`` over
+episodes, and inside over days), so that a Python loop (:func:`fit`) can report
+progress between jitted chunks without host callbacks in the hot loop.
+
+Semantics:
+
+- **Episodes** start at the stocking weight on step 0 and last ``max_steps``
+  steps. With ``episode_end="fixed"`` the episode is the culture period and its
+  last transition is terminal (no bootstrap). With ``"last_bins"`` (the authors'
+  code) an env's episode ends when it reaches the last time bin and the last
+  weight bin (terminal), or at the ``max_steps`` cap (truncated: bootstraps);
+  finished envs idle, masked, until the episode's scan ends.
+- **Exploration**: one uniform draw per decision, all draws of an episode
+  drawn at once from ``fold_in(run_key, episode)``; see
+  :func:`qlearning.epsilon_greedy`.
+- **Several envs per run**: all envs act on the same table; the step's update
+  to an entry (s, a) visited by k envs is alpha times the mean of their k TD
+  errors, all computed from the table before the step. With one env this is
+  exactly the paper's sequential update.
+- **Stopping rule** (Algorithm 1): after every episode the greedy policy is
+  compared with the one after the previous episode; a run stops once it has
+  been unchanged for ``stop_patience`` consecutive episodes (0: never stop
+  early), or after ``episodes`` episodes. A stopped run's table is frozen and
+  its ``stop_episode`` is the number of episodes it trained.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from aquajax import discretise, env, qlearning
+from aquajax.discretise import Discretiser
+
+Array = jax.Array
+
+EPISODE_ENDS = ("fixed", "last_bins")
+
+
+class TrainStatic(NamedTuple):
+    """Shape- and loop-setting configuration (hashable; closed over by jit)."""
+
+    env: env.EnvConfig
+    grid: Discretiser
+    n_envs: int = 1  # parallel envs feeding one table
+    episodes: int = 15000  # maximum training episodes per run
+    chunk: int = 500  # episodes per jitted chunk
+    episode_end: str = "fixed"  # "fixed" culture period or the authors' "last_bins"
+    max_steps: int = 335  # steps per episode (the horizon for "fixed"; the cap for "last_bins")
+    stop_patience: int = 1  # unchanged-policy episodes that stop a run; 0 disables
+    record_policy_changes: bool = True  # keep the per-episode policy change count
+
+
+class AgentParams(NamedTuple):
+    """Numeric learning hyperparameters (pytree leaves; one value per run)."""
+
+    alpha: Array  # learning rate
+    gamma: Array  # discount factor
+    eps0: Array  # initial exploration probability
+    t_eps: Array  # exploration decay, episodes
+    q_init: Array  # initial value of every table entry
+    q_init_max_feed: Array  # added to the initial value of the largest-feeding actions
+
+
+class TrainParams(NamedTuple):
+    env: env.EnvParams
+    agent: AgentParams
+
+
+class TrainState(NamedTuple):
+    """Per-run training state carried between chunks."""
+
+    q: Array  # (S * A,), flat Q-table, index s * A + a
+    policy: Array  # (S,), int32, greedy policy after the last episode
+    unchanged: Array  # (), int32, consecutive episodes without a policy change
+    episode: Array  # (), int32, episodes trained
+    stopped: Array  # (), bool, stopping rule met or episode budget spent
+    key: Array  # (), the run's PRNG key
+
+
+class EpisodeLog(NamedTuple):
+    policy_changes: Array  # (), int32, states whose greedy action changed (-1 once stopped)
+    final_weight: Array  # (), g, mean final weight of the episode's envs
+
+
+class _StepCarry(NamedTuple):
+    q: Array  # (S * A,)
+    w: Array  # (E,), g
+    t: Array  # (E,), int32
+    active: Array  # (E,), bool, env still inside its episode
+
+
+def check_static(static: TrainStatic) -> None:
+    """Raise ValueError (one line) on unusable static settings, before compiling."""
+    env.check_config(static.env)
+    if static.episode_end not in EPISODE_ENDS:
+        raise ValueError(
+            f"unknown episode_end {static.episode_end!r}; allowed: {list(EPISODE_ENDS)}"
+        )
+    for name in ("n_envs", "episodes", "chunk", "max_steps"):
+        value = getattr(static, name)
+        if not (isinstance(value, int) and value >= 1):
+            raise ValueError(f"train.{name}={value!r} must be an integer >= 1")
+    if static.stop_patience < 0:
+        raise ValueError(f"train.stop_patience={static.stop_patience} must be >= 0")
+    if static.episode_end == "fixed" and static.max_steps != static.env.horizon:
+        raise ValueError(
+            f"max_steps={static.max_steps} must equal the culture period "
+            f"({static.env.horizon} steps) when episode_end='fixed'"
+        )
+    if static.episode_end == "last_bins" and static.max_steps < static.env.horizon:
+        raise ValueError(
+            f"max_steps={static.max_steps} must be >= the culture period "
+            f"({static.env.horizon} steps) when episode_end='last_bins'"
+        )
+
+
+def check_agent(agent: AgentParams) -> None:
+    """Raise ValueError (one line, naming the value) on out-of-range hyperparameters."""
+    checks = {
+        "alpha": lambda x: 0 < x <= 1,
+        "gamma": lambda x: 0 <= x <= 1,
+        "eps0": lambda x: 0 <= x <= 1,
+        "t_eps": lambda x: x > 0,
+        "q_init": np.isfinite,
+        "q_init_max_feed": np.isfinite,
+    }
+    allowed = {"alpha": "(0, 1]", "gamma": "[0, 1]", "eps0": "[0, 1]", "t_eps": "> 0"}
+    for name, ok in checks.items():
+        values = np.atleast_1d(np.asarray(getattr(agent, name), float))
+        for value in values:
+            if not (np.isfinite(value) and ok(value)):
+                raise ValueError(
+                    f"agent.{name}={value} is out of range; allowed: {allowed.get(name, 'finite')}"
+                )
+
+
+def make_train(static: TrainStatic):
+    """Build the per-run ``init``, ``run_chunk`` and ``train`` functions for ``static``.
+
+    Returns:
+      init(key, params) -> TrainState
+      run_chunk(state, params) -> (TrainState, EpisodeLog with leaves (chunk,))
+      train(key, params) -> (TrainState, EpisodeLog with leaves (episodes rounded up to chunks,))
+    """
+    check_static(static)
+    cfg, grid = static.env, static.grid
+    n_actions, n_states, n_envs = cfg.n_actions, grid.n_states, static.n_envs
+    max_feed_actions = (jnp.arange(n_actions) // cfg.n_temp) == cfg.n_feed - 1
+    env_step = jax.vmap(lambda s, a, p: env.step(None, s, a, p, cfg), in_axes=(0, 0, None))
+
+    def init(key: Array, params: TrainParams) -> TrainState:
+        a = params.agent
+        q = qlearning.initial_table(n_states, n_actions, max_feed_actions, a.q_init, a.q_init_max_feed)
+        return TrainState(
+            q=q.reshape(-1),
+            policy=qlearning.greedy_policy(q),
+            unchanged=jnp.zeros((), jnp.int32),
+            episode=jnp.zeros((), jnp.int32),
+            stopped=jnp.zeros((), bool),
+            key=key,
+        )
+
+    def rows(q: Array, s: Array) -> Array:
+        """Q-values of states ``s`` (E,) -> (E, A)."""
+        return q[(s * n_actions)[:, None] + jnp.arange(n_actions)]
+
+    def env_done(w: Array, t: Array) -> tuple[Array, Array]:
+        """(terminal, episode over) flags after a step, each (E,)."""
+        if static.episode_end == "fixed":
+            terminal = t >= cfg.horizon
+            return terminal, terminal
+        terminal = discretise.is_last_bins(w, t, grid)
+        return terminal, terminal | (t >= static.max_steps)
+
+    def average_duplicates(index: Array, value: Array, mask: Array) -> Array:
+        """Divide each env's update by the number of envs writing the same entry."""
+        if n_envs == 1:
+            return value
+        same = (index[:, None] == index[None, :]) & mask[None, :]
+        return value / jnp.maximum(jnp.sum(same, axis=1), 1)
+
+    def episode(state: TrainState, params: TrainParams) -> tuple[TrainState, EpisodeLog]:
+        a = params.agent
+        p_greedy = qlearning.greedy_probability(state.episode.astype(jnp.float32), a.eps0, a.t_eps)
+        draws = jax.random.uniform(jax.random.fold_in(state.key, state.episode), (static.max_steps, n_envs))
+        learning = ~state.stopped
+
+        def day(carry: _StepCarry, u: Array) -> tuple[_StepCarry, None]:
+            s = discretise.state_index(carry.w, carry.t, grid)
+            q_s = rows(carry.q, s)
+            action = jax.vmap(qlearning.epsilon_greedy, in_axes=(0, 0, None))(q_s, u, p_greedy)
+            env_state = env.EnvState(w=carry.w, t=carry.t, feed=jnp.zeros_like(carry.w))
+            _, nxt, r, _, _ = env_step(env_state, action, params.env)
+            terminal, over = env_done(nxt.w, nxt.t)
+            q_next = rows(carry.q, discretise.state_index(nxt.w, nxt.t, grid))
+            discount = jnp.where(terminal, 0.0, a.gamma)
+            delta = jax.vmap(qlearning.td_error)(q_s, action, r, discount, q_next)
+            mask = carry.active & learning
+            index = s * n_actions + action
+            update = jnp.where(mask, a.alpha * average_duplicates(index, delta, mask), 0.0)
+            q = qlearning.scatter_add(carry.q, index, update)
+            active = carry.active & ~over
+            w = jnp.where(carry.active, nxt.w, carry.w)
+            t = jnp.where(carry.active, nxt.t, carry.t)
+            return _StepCarry(q=q, w=w, t=t, active=active), None
+
+        w0 = jnp.full((n_envs,), params.env.w0, jnp.float32)
+        start = _StepCarry(q=state.q, w=w0, t=jnp.zeros((n_envs,), jnp.int32), active=jnp.ones((n_envs,), bool))
+        end, _ = jax.lax.scan(day, start, draws)
+
+        policy = qlearning.greedy_policy(end.q.reshape(n_states, n_actions))
+        changes = jnp.sum(policy != state.policy).astype(jnp.int32)
+        unchanged = jnp.where(changes == 0, state.unchanged + 1, 0)
+        episode_count = state.episode + learning.astype(jnp.int32)
+        patience_met = (static.stop_patience > 0) & (unchanged >= static.stop_patience)
+        stopped = state.stopped | patience_met | (episode_count >= static.episodes)
+        new_state = TrainState(
+            q=end.q,
+            policy=jnp.where(learning, policy, state.policy),
+            unchanged=jnp.where(learning, unchanged, state.unchanged),
+            episode=episode_count,
+            stopped=stopped,
+            key=state.key,
+        )
+        log = EpisodeLog(
+            policy_changes=jnp.where(learning, changes, -1), final_weight=jnp.mean(end.w)
+        )
+        return new_state, log
+
+    def run_chunk(state: TrainState, params: TrainParams) -> tuple[TrainState, EpisodeLog]:
+        def body(carry: TrainState, _):
+            new, log = episode(carry, params)
+            if not static.record_policy_changes:
+                log = EpisodeLog(policy_changes=jnp.zeros((), jnp.int32), final_weight=log.final_weight)
+            return new, log
+
+        return jax.lax.scan(body, state, None, length=static.chunk)
+
+    def train(key: Array, params: TrainParams) -> tuple[TrainState, EpisodeLog]:
+        n_chunks = -(-static.episodes // static.chunk)
+        state = init(key, params)
+        state, logs = jax.lax.scan(lambda s, _: run_chunk(s, params), state, None, length=n_chunks)
+        return state, jax.tree_util.tree_map(lambda x: x.reshape(-1), logs)
+
+    return init, run_chunk, train
+
+
+class FitResult(NamedTuple):
+    state: TrainState  # leaves with a leading run axis (R, ...)
+    policy_changes: np.ndarray  # (R, episodes run), -1 after a run stopped
+    seconds: float  # wall time of the chunks, compilation included
+    compile_seconds: float  # time of the first chunk beyond the steady per-chunk time
+
+
+def fit(
+    static: TrainStatic,
+    params: TrainParams,
+    keys: Array,
+    progress: bool = True,
+) -> FitResult:
+    """Train a batch of runs in jitted chunks, with a progress line between chunks.
+
+    Args:
+      static: shapes and loop settings.
+      params: hyperparameters with a leading run axis R on every leaf.
+      keys: (R,) PRNG keys, one per run.
+      progress: print episodes done, episodes/s and ETA to stderr.
+
+    Stops early once every run has met its stopping rule.
+    """
+    init, run_chunk, _ = make_train(static)
+    state = jax.jit(jax.vmap(init))(keys, params)
+    chunk = jax.jit(jax.vmap(run_chunk), donate_argnums=0)
+    n_chunks = -(-static.episodes // static.chunk)
+    logs, t_start, first = [], time.perf_counter(), 0.0
+    for i in range(n_chunks):
+        t0 = time.perf_counter()
+        state, log = chunk(state, params)
+        changes = np.asarray(log.policy_changes)
+        logs.append(changes)
+        if i == 0:
+            first = time.perf_counter() - t0
+        done = int(np.asarray(state.episode).max())
+        all_stopped = bool(np.all(np.asarray(state.stopped)))
+        if progress:
+            elapsed = time.perf_counter() - t_start
+            rate = (i + 1) * static.chunk / elapsed
+            eta = (n_chunks - i - 1) * static.chunk / rate
+            print(
+                f"\r[aquajax] episodes {done}/{static.episodes}  "
+                f"stopped {int(np.asarray(state.stopped).sum())}/{len(changes)}  "
+                f"{rate:,.0f} episodes/s  ETA {0 if all_stopped else eta:.0f} s",
+                end="",
+                file=sys.stderr,
+                flush=True,
+            )
+        if all_stopped:
+            break
+    seconds = time.perf_counter() - t_start
+    if progress:
+        print(file=sys.stderr)
+    steady = (seconds - first) / max(len(logs) - 1, 1)
+    compile_seconds = max(first - steady, 0.0) if len(logs) > 1 else first
+    changes = np.concatenate(logs, axis=1)[:, : int(np.asarray(state.episode).max())]
+    return FitResult(state=state, policy_changes=changes, seconds=seconds, compile_seconds=compile_seconds)
