@@ -150,6 +150,11 @@ def check_agent(agent: AgentParams) -> None:
                 )
 
 
+def episode_draws(key: Array, episode: Array, n_steps: int, n_envs: int) -> Array:
+    """The uniform draws of one run's episode, (n_steps, n_envs)."""
+    return jax.random.uniform(jax.random.fold_in(key, episode), (n_steps, n_envs))
+
+
 def make_train(static: TrainStatic):
     """Build the per-run ``init``, ``run_chunk`` and ``train`` functions for ``static``.
 
@@ -198,7 +203,7 @@ def make_train(static: TrainStatic):
     def episode(state: TrainState, params: TrainParams) -> tuple[TrainState, EpisodeLog]:
         a = params.agent
         p_greedy = qlearning.greedy_probability(state.episode.astype(jnp.float32), a.eps0, a.t_eps)
-        draws = jax.random.uniform(jax.random.fold_in(state.key, state.episode), (static.max_steps, n_envs))
+        draws = episode_draws(state.key, state.episode, static.max_steps, n_envs)
         learning = ~state.stopped
 
         def day(carry: _StepCarry, u: Array) -> tuple[_StepCarry, None]:

@@ -1,0 +1,168 @@
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from aquajax import discretise, env, forcing, growth, loop, qlearning, reference, train
+
+P = growth.preset("thailand")
+SHORT = reference.thailand(1, 57)  # 56 steps: fast, and long enough to cross time bins
+
+
+def _setup(system="cage", reward="l2", timing="current", episode_end="fixed", episodes=40,
+           n_envs=1, patience=0, max_steps=None, chunk=10, gamma=0.8, lam=0.5, q_max=0.0, dw=10.0):
+    n_temp = 3 if system == "tank" else 1
+    cfg = env.EnvConfig(system, 4, n_temp, SHORT.n_steps, reward=reward, reward_timing=timing)
+    temps = env.temperature_grid(3, 29.6, 30.7, P) if system == "tank" else None
+    ep = env.make_params(P, SHORT.weight, forcing.constant(1), env.feed_grid(4), temps, lam=lam)
+    grid = discretise.make(dw, 7, SHORT.w0, 60.0, SHORT.n_steps)
+    static = train.TrainStatic(
+        cfg, grid, n_envs=n_envs, episodes=episodes, chunk=chunk, episode_end=episode_end,
+        max_steps=max_steps or SHORT.n_steps, stop_patience=patience,
+    )
+    agent = train.AgentParams(*[jnp.float32(x) for x in (0.3, gamma, 0.9, 20.0, 0.0, q_max)])
+    return static, train.TrainParams(ep, agent)
+
+
+def _batch(params, n):
+    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (n,) + jnp.shape(x)), params)
+
+
+def test_td_error_by_hand():
+    q_tm1 = jnp.array([1.0, 2.0, 3.0])
+    q_t = jnp.array([0.5, 4.0, -1.0])
+    delta = qlearning.td_error(q_tm1, jnp.int32(1), jnp.float32(-0.25), jnp.float32(0.8), q_t)
+    assert float(delta) == pytest.approx(-0.25 + 0.8 * 4.0 - 2.0)
+    terminal = qlearning.td_error(q_tm1, jnp.int32(0), jnp.float32(-0.25), jnp.float32(0.0), q_t)
+    assert float(terminal) == pytest.approx(-1.25)
+    table = jnp.zeros(6)
+    table = qlearning.scatter_add(table, jnp.array([4, 1, 4]), jnp.array([0.1, 0.2, 0.3]))
+    np.testing.assert_allclose(table, [0, 0.2, 0, 0, 0.4, 0], atol=1e-7)
+    # One update: Q += alpha * delta.
+    q = qlearning.scatter_add(q_tm1, jnp.int32(1), 0.1 * delta)
+    assert float(q[1]) == pytest.approx(2.0 + 0.1 * (-0.25 + 3.2 - 2.0))
+
+
+def test_exploration_schedule_and_choice():
+    p = qlearning.greedy_probability(jnp.float32(6000.0), 0.9, 6000.0)
+    assert float(p) == pytest.approx(1 - 0.9 * np.exp(-1))
+    assert float(qlearning.greedy_probability(0.0, 0.9, 6000.0)) == pytest.approx(0.1)
+    q_s = jnp.array([0.0, 3.0, 1.0, 2.0])
+    choose = lambda u, p: int(qlearning.epsilon_greedy(q_s, jnp.float32(u), jnp.float32(p)))  # noqa: E731
+    assert choose(0.05, 0.1) == 1  # greedy
+    assert [choose(u, 0.2) for u in (0.2, 0.39, 0.41, 0.61, 0.81, 0.9999)] == [0, 0, 1, 2, 3, 3]
+    np.testing.assert_array_equal(qlearning.greedy_policy(jnp.array([[0.0, 0.0], [1.0, 2.0]])), [0, 1])
+
+
+def _trainer_vs_loop(static, params):
+    _, _, fn = train.make_train(static)
+    key = jax.random.PRNGKey(7)
+    state, log = jax.jit(fn)(key, params)
+    draws = lambda episode: np.asarray(train.episode_draws(key, episode, static.max_steps, 1))[:, 0]  # noqa: E731
+    oracle = loop.run(static, params, draws=draws)
+    return state, np.asarray(log.policy_changes), oracle
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(),
+        dict(reward="l1", timing="next", gamma=0.99),
+        dict(system="tank", reward="l2_l1", q_max=1.0),
+        dict(episode_end="last_bins", max_steps=80, dw=5.0),
+        dict(patience=2, episodes=200, chunk=25),
+    ],
+)
+def test_one_run_one_env_equals_plain_loop(kwargs):
+    static, params = _setup(**kwargs)
+    state, changes, oracle = _trainer_vs_loop(static, params)
+    assert int(state.episode) == oracle.episodes
+    np.testing.assert_allclose(np.asarray(state.q), oracle.q, rtol=2e-4, atol=2e-6)
+    np.testing.assert_array_equal(changes[: oracle.episodes], oracle.policy_changes)
+    assert np.all(changes[oracle.episodes:] == -1)
+    assert np.count_nonzero(oracle.q) > 10  # the comparison is not between empty tables
+    if static.stop_patience:
+        assert oracle.episodes < static.episodes  # the stopping rule fired, identically
+
+
+def test_batched_shapes_and_determinism():
+    static, params = _setup(n_envs=3, episodes=20)
+    S, A = static.grid.n_states, static.env.n_actions
+    dims = chex.Dimensions(R=5, S=S, Q=S * A, N=20)
+    init, run_chunk, fn = train.make_train(static)
+    keys = jax.random.split(jax.random.PRNGKey(0), dims.R)
+    batched = _batch(params, dims.R)
+    state, log = jax.jit(jax.vmap(fn))(keys, batched)
+    chex.assert_shape(state.q, dims["RQ"])
+    chex.assert_shape(state.policy, dims["RS"])
+    chex.assert_shape([state.episode, state.stopped, state.unchanged], dims["R"])
+    chex.assert_shape([log.policy_changes, log.final_weight], dims["RN"])
+    again, _ = jax.jit(jax.vmap(fn))(keys, batched)
+    np.testing.assert_array_equal(state.q, again.q)
+    assert not np.allclose(state.q[0], state.q[1])  # different seeds, different tables
+
+
+def test_several_envs_average_duplicate_updates():
+    """Two envs that always act alike write each entry with the mean of two equal TD errors,
+    so a 2-env run with eps0 = 0 equals the 1-env run."""
+    static1, params = _setup(episodes=10)
+    params = params._replace(agent=params.agent._replace(eps0=jnp.float32(0.0)))
+    static2 = static1._replace(n_envs=2)
+    key = jax.random.PRNGKey(3)
+    one, _ = jax.jit(train.make_train(static1)[2])(key, params)
+    two, _ = jax.jit(train.make_train(static2)[2])(key, params)
+    np.testing.assert_allclose(two.q, one.q, rtol=1e-6, atol=1e-8)
+    assert np.count_nonzero(np.asarray(one.q)) > 0
+
+
+def test_no_retrace_across_hyperparameters():
+    static, params = _setup(episodes=10)
+    _, run_chunk, _ = train.make_train(static)
+    traced = chex.assert_max_traces(run_chunk, n=1)
+    chunk = jax.jit(jax.vmap(traced))
+    init = jax.jit(jax.vmap(train.make_train(static)[0]))
+    keys = jax.random.split(jax.random.PRNGKey(0), 2)
+    for alpha, gamma, lam in ((0.1, 0.8, 0.5), (0.5, 0.99, 0.1), (0.2, 0.5, 0.0)):
+        p = params._replace(
+            agent=params.agent._replace(alpha=jnp.float32(alpha), gamma=jnp.float32(gamma)),
+            env=params.env._replace(lam=jnp.float32(lam)),
+        )
+        b = _batch(p, 2)
+        chunk(init(keys, b), b)
+
+
+def test_fit_stops_early_and_reports_episodes():
+    static, params = _setup(patience=3, episodes=400, chunk=20)
+    keys = jax.random.split(jax.random.PRNGKey(1), 4)
+    res = train.fit(static, _batch(params, 4), keys, progress=False)
+    episodes = np.asarray(res.state.episode)
+    assert np.all(np.asarray(res.state.stopped))
+    assert np.all(episodes < 400) and np.all(episodes >= 3)
+    assert res.policy_changes.shape == (4, episodes.max())
+    for r in range(4):
+        tail = res.policy_changes[r, episodes[r] - 3: episodes[r]]
+        np.testing.assert_array_equal(tail, 0)
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (dict(episode_end="forever"), "unknown episode_end"),
+        (dict(n_envs=0), "n_envs=0"),
+        (dict(max_steps=10), "max_steps=10 must equal"),
+        (dict(stop_patience=-1), "stop_patience=-1"),
+    ],
+)
+def test_bad_static(change, match):
+    static, _ = _setup()
+    with pytest.raises(ValueError, match=match):
+        train.make_train(static._replace(**change))
+
+
+def test_bad_agent():
+    _, params = _setup()
+    with pytest.raises(ValueError, match=r"agent.alpha=1.5 is out of range; allowed: \(0, 1\]"):
+        train.check_agent(params.agent._replace(alpha=1.5))
+    with pytest.raises(ValueError, match="agent.t_eps=0.0"):
+        train.check_agent(params.agent._replace(t_eps=0.0))
