@@ -1,0 +1,83 @@
+"""``aquajax-train``: the Hydra command line around the batched trainer.
+
+    aquajax-train                                   # the paper's cage experiment, 10 seeds
+    aquajax-train system=tank train.episodes=30000
+    aquajax-train -m agent.alpha=0.1,0.5 reward=l2,l1
+
+Outputs go to the Hydra run directory (see README, "Outputs").
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+from aquajax import config, io, pipeline, plots
+
+
+def conf_dir() -> Path:
+    """The project's ``conf/`` directory (next to the package in an editable install)."""
+    path = Path(__file__).resolve().parent.parent / "conf"
+    if not (path / "config.yaml").is_file():
+        raise RuntimeError(f"aquajax configuration not found at {path}; install with 'pip install -e .'")
+    return path
+
+
+def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: Path, figures=True):
+    """Write every output file of a run into ``outdir`` (one subdirectory per grid point)."""
+    settings = config.describe(setup)
+    settings["timing"] = {"train_seconds": info.seconds, "compile_seconds": info.compile_seconds,
+                          "env_steps": info.env_steps,
+                          "env_steps_per_s": info.env_steps / max(info.seconds, 1e-9)}
+    index = []
+    for i, result in enumerate(results):
+        where = outdir if len(results) == 1 else outdir / f"point_{i:03d}"
+        where.mkdir(parents=True, exist_ok=True)
+        summary = io.write_metrics(where / "metrics.json", result, dict(settings, point=result.point))
+        io.write_tables(where / "q_tables.npz", result)
+        seed = io.best_seed(result)
+        io.write_schedule(where / "schedule.csv", result, setup.reference, seed)
+        if figures:
+            days = setup.reference.day
+            plots.save(plots.growth_figure(result, days, seed), where / "growth.png")
+            plots.save(plots.policy_figure(result), where / "policy_improvement.png")
+        index.append({"dir": str(where.relative_to(outdir)) or ".", "point": result.point,
+                      "mape_mean": summary["mape"]["mean"], "episodes_mean": summary["episodes"]["mean"]})
+    if len(results) > 1:
+        (outdir / "grid.json").write_text(json.dumps(index, indent=2) + "\n")
+    return index
+
+
+def train_from_config(cfg: DictConfig, outdir: Path) -> list[dict]:
+    setup = config.resolve(cfg)  # every check happens here, before compiling
+    results, info = pipeline.run(setup, progress=bool(cfg.output.progress))
+    index = write_outputs(setup, results, info, outdir, figures=bool(cfg.output.figures))
+    for row in index:
+        print(f"[aquajax] {row['dir']}: MAPE {row['mape_mean']:.2f} % (mean over {setup.seeds} seeds), "
+              f"episodes {row['episodes_mean']:.0f}  {row['point'] or ''}")
+    print(f"[aquajax] trained {info.runs} runs, {info.env_steps:.3g} env steps in {info.seconds:.1f} s; "
+          f"outputs in {outdir}")
+    return index
+
+
+def _app(cfg: DictConfig) -> None:
+    logging.getLogger("jax._src.xla_bridge").setLevel(logging.WARNING)  # no "no TPU" notice
+    outdir = Path(hydra.core.hydra_config.HydraConfig.get().runtime.output_dir)
+    try:
+        train_from_config(cfg, outdir)
+    except ValueError as err:
+        print(f"aquajax-train: error: {err}", file=sys.stderr)
+        sys.exit(2)
+
+
+def main() -> None:
+    hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="config")(_app)()
+
+
+if __name__ == "__main__":
+    main()

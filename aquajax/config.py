@@ -1,0 +1,220 @@
+"""Resolve a Hydra/OmegaConf configuration, once and outside jit, into typed settings.
+
+:func:`resolve` validates every value (one-line ``ValueError`` naming it) and
+returns a :class:`Setup`: the reference trajectory, the static trainer settings
+and the numeric parameters of one run. :func:`batch` expands a setup over its
+hyperparameter grid and seeds into the leading run axis the trainer maps over.
+No DictConfig enters jit.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from aquajax import discretise, env, forcing, growth, reference, train
+
+# Grid keys that are numeric pytree leaves (one compilation for the whole grid).
+GRID_KEYS = {
+    "agent.alpha": ("agent", "alpha"),
+    "agent.gamma": ("agent", "gamma"),
+    "agent.eps0": ("agent", "eps0"),
+    "agent.t_eps": ("agent", "t_eps"),
+    "agent.q_init": ("agent", "q_init"),
+    "agent.q_init_max_feed": ("agent", "q_init_max_feed"),
+    "reward.lam": ("env", "lam"),
+    "system.step_days": ("env", "step_days"),
+}
+
+
+class Setup(NamedTuple):
+    reference: reference.Reference
+    static: train.TrainStatic
+    params: train.TrainParams  # one run, scalar leaves
+    grid: dict[str, list[float]]  # GRID_KEYS name -> values (cartesian product)
+    seeds: int
+    seed: int
+
+
+def _to_dict(cfg: Any) -> dict:
+    if isinstance(cfg, Mapping):
+        return {k: _to_dict(v) for k, v in cfg.items()}
+    try:
+        from omegaconf import DictConfig, OmegaConf
+
+        if isinstance(cfg, DictConfig):
+            return OmegaConf.to_container(cfg, resolve=True)
+    except ImportError:  # pragma: no cover
+        pass
+    return cfg
+
+
+def _number(section: str, key: str, value: Any, integer: bool = False) -> float | int:
+    name = f"{section}.{key}"
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name}={value!r} must be a number")
+    if not math.isfinite(value):
+        raise ValueError(f"{name}={value!r} must be finite")
+    if integer:
+        if float(value) != int(value):
+            raise ValueError(f"{name}={value!r} must be a whole number")
+        return int(value)
+    return float(value)
+
+
+def load_reference(cfg: Mapping) -> reference.Reference:
+    ref = cfg.get("reference", {}) or {}
+    if ref.get("path"):
+        return reference.load_csv(ref["path"])
+    first = _number("reference", "first_day", ref.get("first_day", 1), integer=True)
+    last = _number("reference", "last_day", ref.get("last_day", 336), integer=True)
+    return reference.thailand(first, last)
+
+
+def resolve(cfg: Any) -> Setup:
+    """Typed, validated settings from a configuration (DictConfig or nested dict)."""
+    cfg = _to_dict(cfg)
+    sysc, agentc, disc, trainc = (cfg[k] for k in ("system", "agent", "discretise", "train"))
+    rewardc, growthc = cfg["reward"], cfg["growth"]
+
+    g = growth.preset(growthc["preset"], **(growthc.get("overrides") or {}))
+    ref = load_reference(cfg)
+    horizon = ref.n_steps
+
+    kind = sysc["kind"]
+    if kind not in env.SYSTEMS:
+        raise ValueError(f"system.kind={kind!r} is unknown; allowed: {list(env.SYSTEMS)}")
+    n_feed = _number("system", "n_feed", sysc["n_feed"], integer=True)
+    feeds = env.feed_grid(n_feed, _number("system", "feed_min", sysc["feed_min"]),
+                          _number("system", "feed_max", sysc["feed_max"]))
+    if kind == "tank":
+        n_temp = _number("system", "n_temp", sysc["n_temp"], integer=True)
+        temps = env.temperature_grid(
+            n_temp, _number("system", "temp_min", sysc["temp_min"]),
+            _number("system", "temp_max", sysc["temp_max"]), g,
+        )
+    else:
+        n_temp, temps = 1, None
+    water = forcing.constant(
+        horizon + 1,
+        T=_number("system", "temperature", sysc["temperature"]),
+        DO=_number("system", "DO", sysc["DO"]),
+        UIA=_number("system", "UIA", sysc["UIA"]),
+    )
+    env_cfg = env.EnvConfig(
+        system=kind, n_feed=n_feed, n_temp=n_temp, horizon=horizon,
+        reward=rewardc["kind"], reward_timing=rewardc.get("timing", "current"),
+        substeps=_number("system", "substeps", sysc.get("substeps", 1), integer=True),
+        integrator=sysc.get("integrator", "euler"),
+    )
+    env.check_config(env_cfg)
+    env_params = env.make_params(
+        g, ref.weight, water, feeds, temps,
+        lam=_number("reward", "lam", rewardc["lam"]),
+        step_days=_number("system", "step_days", sysc.get("step_days", 1.0)),
+    )
+
+    w_min = ref.w0 if disc.get("w_min") is None else _number("discretise", "w_min", disc["w_min"])
+    grid = discretise.make(
+        _number("discretise", "dw", disc["dw"]),
+        _number("discretise", "dt", disc["dt"], integer=True),
+        w_min, _number("discretise", "w_max", disc["w_max"]), horizon,
+    )
+
+    episode_end = trainc.get("episode_end", "fixed")
+    max_steps = trainc.get("max_steps")
+    max_steps = horizon if max_steps is None else _number("train", "max_steps", max_steps, integer=True)
+    patience = _number("train", "stop_patience", trainc.get("stop_patience", 1), integer=True)
+    per_state = trainc.get("stop_patience_per_state")
+    if per_state is not None:
+        patience = math.ceil(_number("train", "stop_patience_per_state", per_state) * grid.n_states)
+    static = train.TrainStatic(
+        env=env_cfg, grid=grid,
+        n_envs=_number("train", "envs_per_run", trainc.get("envs_per_run", 1), integer=True),
+        episodes=_number("train", "episodes", trainc["episodes"], integer=True),
+        chunk=_number("train", "chunk", trainc.get("chunk", 250), integer=True),
+        episode_end=episode_end, max_steps=max_steps, stop_patience=patience,
+    )
+    static = static._replace(chunk=min(static.chunk, static.episodes))
+    train.check_static(static)
+
+    agent = train.AgentParams(**{
+        k: jnp.float32(_number("agent", k, agentc[k])) for k in train.AgentParams._fields
+    })
+    train.check_agent(agent)
+
+    grid_cfg = {str(k): v for k, v in (cfg.get("grid") or {}).items()}
+    for key, values in grid_cfg.items():
+        if key not in GRID_KEYS:
+            raise ValueError(f"grid key {key!r} is not a numeric hyperparameter; allowed: {sorted(GRID_KEYS)}")
+        if not isinstance(values, (list, tuple)) or not values:
+            raise ValueError(f"grid.{key}={values!r} must be a non-empty list of numbers")
+        grid_cfg[key] = [float(_number("grid", key, v)) for v in values]
+    seeds = _number("train", "seeds", trainc.get("seeds", 1), integer=True)
+    if seeds < 1:
+        raise ValueError(f"train.seeds={seeds} must be >= 1")
+    setup = Setup(ref, static, train.TrainParams(env_params, agent), grid_cfg, seeds,
+                  _number("", "seed", cfg.get("seed", 0), integer=True))
+    for point in grid_points(setup):  # validate every grid point before compiling
+        p = apply_point(setup.params, point)
+        train.check_agent(p.agent)
+        if not float(p.env.lam) >= 0:
+            raise ValueError(f"reward.lam={float(p.env.lam)} must be >= 0")
+        if not float(p.env.step_days) > 0:
+            raise ValueError(f"system.step_days={float(p.env.step_days)} must be > 0")
+    return setup
+
+
+def grid_points(setup: Setup) -> list[dict[str, float]]:
+    """The cartesian product of the grid, as a list of {key: value} (one empty point if no grid)."""
+    keys = list(setup.grid)
+    return [dict(zip(keys, combo)) for combo in itertools.product(*(setup.grid[k] for k in keys))]
+
+
+def apply_point(params: train.TrainParams, point: Mapping[str, float]) -> train.TrainParams:
+    """``params`` with the grid values of ``point`` substituted."""
+    for key, value in point.items():
+        group, field = GRID_KEYS[key]
+        part = getattr(params, group)
+        params = params._replace(**{group: part._replace(**{field: jnp.float32(value)})})
+    return params
+
+
+def batch(setup: Setup) -> tuple[train.TrainParams, jax.Array, list[dict[str, float]]]:
+    """Params and keys with a leading run axis R = points x seeds (point-major).
+
+    Run ``p * seeds + i`` is grid point ``p`` with seed ``i``; seed ``i`` uses the
+    same key at every grid point, so points differ only in their hyperparameters.
+    """
+    points = grid_points(setup)
+    per_point = [apply_point(setup.params, p) for p in points]
+    stacked = jax.tree_util.tree_map(
+        lambda *xs: jnp.repeat(jnp.stack([jnp.asarray(x) for x in xs]), setup.seeds, axis=0), *per_point
+    )
+    seed_keys = jax.random.split(jax.random.PRNGKey(setup.seed), setup.seeds)
+    keys = jnp.tile(seed_keys, (len(points), 1))
+    return stacked, keys, points
+
+
+def describe(setup: Setup) -> dict[str, Any]:
+    """A JSON-ready summary of the resolved settings (for outputs and reports)."""
+    s = setup.static
+    return {
+        "system": s.env.system, "reward": s.env.reward, "reward_timing": s.env.reward_timing,
+        "n_actions": s.env.n_actions, "horizon_steps": s.env.horizon,
+        "n_states": s.grid.n_states, "n_wbins": s.grid.n_wbins, "n_tbins": s.grid.n_tbins,
+        "dw": s.grid.dw, "dt": s.grid.dt, "envs_per_run": s.n_envs, "episodes": s.episodes,
+        "episode_end": s.episode_end, "max_steps": s.max_steps, "stop_patience": s.stop_patience,
+        "seeds": setup.seeds, "seed": setup.seed, "reference": setup.reference.name,
+        "agent": {k: float(v) for k, v in setup.params.agent._asdict().items()},
+        "lam": float(setup.params.env.lam), "step_days": float(setup.params.env.step_days),
+        "growth": {k: float(v) for k, v in setup.params.env.growth._asdict().items()},
+        "feed_levels": np.asarray(setup.params.env.feed_levels).round(6).tolist(),
+        "temperatures": np.asarray(setup.params.env.temperatures).round(6).tolist(),
+    }

@@ -1,0 +1,47 @@
+# aquajax default configuration: the paper's cage experiment (section 5, Tables 1-3).
+# Every choice the paper leaves open is a named value here; see README "Where each choice lives".
+defaults:
+  - system: cage
+  - growth: thailand
+  - reward: l2
+  - _self_
+
+seed: 0                    # base seed; run i of the batch uses PRNGKey(seed) split into seeds keys
+
+reference:
+  path: null               # CSV with columns day,weight to track instead of the built-in Thailand curve
+  first_day: 1             # built-in curve: first and last culture day (paper: 1..336)
+  last_day: 336
+
+agent:
+  alpha: 0.1               # learning rate (Table 1)
+  gamma: 0.8               # discount factor (Table 1)
+  eps0: 0.9                # initial exploration probability (Table 1)
+  t_eps: 6000.0            # exploration decay, episodes (eq. 14, Table 6)
+  q_init: 0.0              # initial value of every Q entry (Algorithm 1: 0)
+  q_init_max_feed: 0.0     # added to the largest-feeding actions' initial value (authors' code: 1)
+
+discretise:
+  dw: 10.0                 # weight resolution, g (paper: 10)
+  dt: 7                    # time resolution, days (paper: 7)
+  w_min: null              # lower edge of the weight grid, g; null = the reference's stocking weight
+  w_max: 400.0             # top of the weight grid, g (Table 3: [6, 400]); heavier fish share the top bin
+
+train:
+  episodes: 15000          # maximum episodes per run (Table 3: 15000 cages, 30000 tanks)
+  seeds: 10                # independent runs trained together in one vmapped call
+  envs_per_run: 1          # envs feeding one table; 1 = the paper's sequential algorithm
+  chunk: 250               # episodes per jitted chunk (progress is reported between chunks)
+  episode_end: fixed       # fixed culture period, or last_bins (authors' code: last time and weight bin)
+  max_steps: null          # steps per episode; null = the culture period (required to exceed it for last_bins)
+  stop_patience: 1         # stop a run after this many consecutive episodes with an unchanged greedy policy (Algorithm 1: 1; 0 = never)
+  stop_patience_per_state: null  # if set, patience = ceil(value * number of states) (authors' code: 0.7 cages, 1.2 tanks)
+
+# Numeric hyperparameter grid trained in the same compiled call as the seeds, e.g.
+#   grid: {agent.alpha: [0.1, 0.5], agent.gamma: [0.5, 1.0]}
+# Each point writes its own subdirectory point_NNN/ with the single-run outputs.
+grid: {}
+
+output:
+  figures: true            # write growth.png and policy_improvement.png
+  progress: true           # progress line on stderr between chunks

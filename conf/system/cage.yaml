@@ -1,0 +1,14 @@
+# Floating cage: the action is the feeding level; temperature is exogenous.
+kind: cage
+n_feed: 6                  # feeding levels on linspace(feed_min, feed_max) (authors' code: 6)
+feed_min: 0.01             # Table 3: feeding action space [0.01, 1]
+feed_max: 1.0
+temperature: 29.7          # constant water temperature, degC (section 5.1)
+n_temp: 1
+temp_min: null
+temp_max: null
+DO: 5.0                    # dissolved oxygen, mg/l (non-limiting; see README on "DO = 0.3")
+UIA: 0.0                   # un-ionised ammonia, mg/l (non-limiting)
+step_days: 1.0             # days of growth integrated per daily decision (authors' code: 7)
+substeps: 1                # integrator sub-steps per decision
+integrator: euler          # euler (the paper) or rk4

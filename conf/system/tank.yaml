@@ -1,0 +1,14 @@
+# Tank on land: the action is a (feeding level, water temperature) pair.
+kind: tank
+n_feed: 7                  # feeding levels on linspace(feed_min, feed_max) (authors' code: 7)
+feed_min: 0.01
+feed_max: 1.0
+temperature: 29.7          # unused by tanks (the temperature is an action)
+n_temp: 7                  # temperature levels on linspace(temp_min, temp_max) (authors' code: 7)
+temp_min: 29.6             # Table 3: temperature action space [29.6, 30.7] C
+temp_max: 30.7
+DO: 5.0
+UIA: 0.0
+step_days: 1.0
+substeps: 1
+integrator: euler
