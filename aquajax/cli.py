@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import logging
+import shutil
 import sys
 from pathlib import Path
 
@@ -72,7 +73,14 @@ def _app(cfg: DictConfig) -> None:
         train_from_config(cfg, outdir)
     except ValueError as err:
         print(f"aquajax-train: error: {err}", file=sys.stderr)
+        _remove_bookkeeping_only(outdir)
         sys.exit(2)
+
+
+def _remove_bookkeeping_only(outdir: Path) -> None:
+    """Delete a run directory that holds nothing but Hydra's own files (no partial output)."""
+    if outdir.is_dir() and all(p.name == ".hydra" or p.suffix == ".log" for p in outdir.iterdir()):
+        shutil.rmtree(outdir, ignore_errors=True)
 
 
 def main() -> None:

@@ -43,16 +43,12 @@ class Setup(NamedTuple):
 
 
 def _to_dict(cfg: Any) -> dict:
-    if isinstance(cfg, Mapping):
-        return {k: _to_dict(v) for k, v in cfg.items()}
-    try:
-        from omegaconf import DictConfig, OmegaConf
+    """Plain nested dicts and lists from a DictConfig or a mapping."""
+    from omegaconf import DictConfig, OmegaConf
 
-        if isinstance(cfg, DictConfig):
-            return OmegaConf.to_container(cfg, resolve=True)
-    except ImportError:  # pragma: no cover
-        pass
-    return cfg
+    if isinstance(cfg, DictConfig):
+        return OmegaConf.to_container(cfg, resolve=True)
+    return dict(cfg)
 
 
 def _number(section: str, key: str, value: Any, integer: bool = False) -> float | int:

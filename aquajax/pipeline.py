@@ -38,13 +38,14 @@ def run(setup: config.Setup, progress: bool = True) -> tuple[list[PointResult], 
     static = setup.static
     result = train.fit(static, params, keys, progress=progress)
     state = result.state
+    q = train.tables(state, static)
     rollouts, metrics = jax.jit(
         jax.vmap(evaluate.evaluate, in_axes=(0, 0, None, None)), static_argnums=(2, 3)
-    )(state.q, params.env, static.env, static.grid)
+    )(q, params.env, static.env, static.grid)
     episodes = np.asarray(state.episode)
     converged = np.asarray(state.unchanged) >= max(static.stop_patience, 1)
     converged &= static.stop_patience > 0
-    q = np.asarray(state.q).reshape(len(episodes), static.grid.n_states, static.env.n_actions)
+    q = np.asarray(q)
     out, n = [], setup.seeds
     for i, point in enumerate(points):
         sl = slice(i * n, (i + 1) * n)

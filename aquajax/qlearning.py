@@ -20,6 +20,29 @@ import jax.numpy as jnp
 Array = jax.Array
 
 
+def row_max(q: Array) -> Array:
+    """max over the last (action) axis as an unrolled chain of elementwise maxima.
+
+    Same value as ``jnp.max(q, -1)``; XLA:CPU fuses the chain into the
+    surrounding loop, where a tiny reduction becomes a separate, slow kernel.
+    """
+    best = q[..., 0]
+    for i in range(1, q.shape[-1]):
+        best = jnp.maximum(best, q[..., i])
+    return best
+
+
+def row_argmax(q: Array, axis: int = -1) -> Array:
+    """argmax over ``axis`` (first index among ties), unrolled like :func:`row_max`."""
+    q = jnp.moveaxis(q, axis, 0) if axis not in (0, -q.ndim) else q
+    best, arg = q[0], jnp.zeros(q.shape[1:], jnp.int32)
+    for i in range(1, q.shape[0]):
+        better = q[i] > best
+        best = jnp.where(better, q[i], best)
+        arg = jnp.where(better, jnp.int32(i), arg)
+    return arg
+
+
 def td_error(q_tm1: Array, a_tm1: Array, r_t: Array, discount_t: Array, q_t: Array) -> Array:
     """Q-learning TD error for one transition.
 
@@ -31,7 +54,7 @@ def td_error(q_tm1: Array, a_tm1: Array, r_t: Array, discount_t: Array, q_t: Arr
       q_t: (A,) action values at the next state.
     """
     chex.assert_rank([q_tm1, a_tm1, r_t, discount_t, q_t], [1, 0, 0, 0, 1])
-    return r_t + discount_t * jnp.max(q_t) - q_tm1[a_tm1]
+    return r_t + discount_t * row_max(q_t) - q_tm1[a_tm1]
 
 
 def greedy_probability(episode: Array, eps0: Array, t_eps: Array) -> Array:
@@ -55,7 +78,7 @@ def epsilon_greedy(q_s: Array, u: Array, p_greedy: Array) -> Array:
     n_actions = q_s.shape[-1]
     explore = jnp.floor((u - p_greedy) / (1.0 - p_greedy) * n_actions).astype(jnp.int32)
     explore = jnp.clip(explore, 0, n_actions - 1)
-    return jnp.where(u < p_greedy, jnp.argmax(q_s).astype(jnp.int32), explore)
+    return jnp.where(u < p_greedy, row_argmax(q_s), explore)
 
 
 def greedy_policy(q: Array) -> Array:

@@ -1,16 +1,23 @@
 """Batched tabular Q-learning trainer (paper Algorithm 1).
 
-``make_train(static)`` returns pure functions over **one run** (one Q-table fed
-by ``static.n_envs`` parallel environments); the caller maps them over a batch
-axis of runs (seeds x hyperparameter points) with ``jax.vmap``, so a whole grid
-of numeric hyperparameters is one compilation:
+``make_train(static)`` returns pure functions over a **batch of runs**: run r
+has its own Q-table fed by ``static.n_envs`` parallel environments, and its own
+numeric hyperparameters (every leaf of ``TrainParams`` has a leading run axis
+R), so seeds x hyperparameter points are one compilation:
 
     init, run_chunk, train = make_train(static)
-    out = jax.jit(jax.vmap(train))(keys, params)        # keys (R,), params leaves (R, ...)
+    state, logs = jax.jit(train)(keys, params)          # keys (R,), params leaves (R, ...)
+    q = tables(state, static)                           # (R, S, A)
 
 Training proceeds in chunks of ``static.chunk`` episodes (``lax.scan`` over
 episodes, and inside over days), so that a Python loop (:func:`fit`) can report
 progress between jitted chunks without host callbacks in the hot loop.
+
+The tables of all runs live in one flat array, run index fastest:
+entry (r, s, a) is at ``(s * A + a) * R + r``. All runs are on the same day at
+every step and their weights are close, so the gathers and the scatter of a
+step touch a small region of memory; this layout measured about twice as fast
+as ``vmap`` over per-run tables (see README, "Speed").
 
 Semantics:
 
@@ -26,12 +33,13 @@ Semantics:
 - **Several envs per run**: all envs act on the same table; the step's update
   to an entry (s, a) visited by k envs is alpha times the mean of their k TD
   errors, all computed from the table before the step. With one env this is
-  exactly the paper's sequential update.
+  exactly the paper's sequential update. (The count k uses a scratch table as
+  large as the Q-tables, allocated only when ``n_envs > 1``.)
 - **Stopping rule** (Algorithm 1): after every episode the greedy policy is
   compared with the one after the previous episode; a run stops once it has
   been unchanged for ``stop_patience`` consecutive episodes (0: never stop
   early), or after ``episodes`` episodes. A stopped run's table is frozen and
-  its ``stop_episode`` is the number of episodes it trained.
+  its ``episode`` count is the number of episodes it trained.
 """
 
 from __future__ import annotations
@@ -83,26 +91,26 @@ class TrainParams(NamedTuple):
 
 
 class TrainState(NamedTuple):
-    """Per-run training state carried between chunks."""
+    """Training state of a batch of R runs, carried between chunks."""
 
-    q: Array  # (S * A,), flat Q-table, index s * A + a
-    policy: Array  # (S,), int32, greedy policy after the last episode
-    unchanged: Array  # (), int32, consecutive episodes without a policy change
-    episode: Array  # (), int32, episodes trained
-    stopped: Array  # (), bool, stopping rule met or episode budget spent
-    key: Array  # (), the run's PRNG key
+    q: Array  # (S * A * R,), flat Q-tables, entry (r, s, a) at (s * A + a) * R + r
+    policy: Array  # (S, R), int32, greedy policy after the last episode
+    unchanged: Array  # (R,), int32, consecutive episodes without a policy change
+    episode: Array  # (R,), int32, episodes trained
+    stopped: Array  # (R,), bool, stopping rule met or episode budget spent
+    key: Array  # (R, ...), each run's PRNG key
 
 
 class EpisodeLog(NamedTuple):
-    policy_changes: Array  # (), int32, states whose greedy action changed (-1 once stopped)
-    final_weight: Array  # (), g, mean final weight of the episode's envs
+    policy_changes: Array  # (R,), int32, states whose greedy action changed (-1 once stopped)
+    final_weight: Array  # (R,), g, mean final weight of each run's envs
 
 
 class _StepCarry(NamedTuple):
-    q: Array  # (S * A,)
-    w: Array  # (E,), g
-    t: Array  # (E,), int32
-    active: Array  # (E,), bool, env still inside its episode
+    q: Array  # (S * A * R,)
+    counts: Array  # (S * A * R,) all-zero scratch for duplicate writes (shape (0,) with one env)
+    w: Array  # (E, R), g
+    active: Array  # (E, R), bool, env still inside its episode
 
 
 def check_static(static: TrainStatic) -> None:
@@ -155,82 +163,117 @@ def episode_draws(key: Array, episode: Array, n_steps: int, n_envs: int) -> Arra
     return jax.random.uniform(jax.random.fold_in(key, episode), (n_steps, n_envs))
 
 
+def tables(state: TrainState, static: TrainStatic) -> Array:
+    """The Q-tables of a batch as (R, S, A)."""
+    n_runs = state.episode.shape[0]
+    q = state.q.reshape(static.grid.n_states, static.env.n_actions, n_runs)
+    return jnp.moveaxis(q, -1, 0)
+
+
 def make_train(static: TrainStatic):
-    """Build the per-run ``init``, ``run_chunk`` and ``train`` functions for ``static``.
+    """Build the batched ``init``, ``run_chunk`` and ``train`` functions for ``static``.
 
     Returns:
-      init(key, params) -> TrainState
-      run_chunk(state, params) -> (TrainState, EpisodeLog with leaves (chunk,))
-      train(key, params) -> (TrainState, EpisodeLog with leaves (episodes rounded up to chunks,))
+      init(keys, params) -> TrainState
+      run_chunk(state, params) -> (TrainState, EpisodeLog with leaves (chunk, R))
+      train(keys, params) -> (TrainState, EpisodeLog with leaves (episodes rounded up to chunks, R))
     """
     check_static(static)
     cfg, grid = static.env, static.grid
     n_actions, n_states, n_envs = cfg.n_actions, grid.n_states, static.n_envs
     max_feed_actions = (jnp.arange(n_actions) // cfg.n_temp) == cfg.n_feed - 1
-    env_step = jax.vmap(lambda s, a, p: env.step(None, s, a, p, cfg), in_axes=(0, 0, None))
+    # env.step for (E, R) arrays: envs share their run's parameters.
+    env_step = jax.vmap(
+        jax.vmap(lambda s, a, p: env.step(None, s, a, p, cfg), in_axes=(0, 0, 0)),
+        in_axes=(0, 0, None),
+    )
+    per_decision = jax.vmap(jax.vmap(qlearning.epsilon_greedy, in_axes=(0, 0, 0)), in_axes=(0, 0, None))
+    per_td = jax.vmap(jax.vmap(qlearning.td_error))
 
-    def init(key: Array, params: TrainParams) -> TrainState:
+    def init(keys: Array, params: TrainParams) -> TrainState:
         a = params.agent
-        q = qlearning.initial_table(n_states, n_actions, max_feed_actions, a.q_init, a.q_init_max_feed)
+        table = lambda q0, q_max: qlearning.initial_table(  # noqa: E731
+            n_states, n_actions, max_feed_actions, q0, q_max
+        )
+        q = jax.vmap(table, out_axes=-1)(a.q_init, a.q_init_max_feed)  # (S, A, R)
+        n_runs = q.shape[-1]
         return TrainState(
             q=q.reshape(-1),
-            policy=qlearning.greedy_policy(q),
-            unchanged=jnp.zeros((), jnp.int32),
-            episode=jnp.zeros((), jnp.int32),
-            stopped=jnp.zeros((), bool),
-            key=key,
+            policy=policies(q),
+            unchanged=jnp.zeros((n_runs,), jnp.int32),
+            episode=jnp.zeros((n_runs,), jnp.int32),
+            stopped=jnp.zeros((n_runs,), bool),
+            key=keys,
         )
 
-    def rows(q: Array, s: Array) -> Array:
-        """Q-values of states ``s`` (E,) -> (E, A)."""
-        return q[(s * n_actions)[:, None] + jnp.arange(n_actions)]
+    def policies(q: Array) -> Array:
+        """Greedy policy of every run from (S, A, R) tables -> (S, R)."""
+        return qlearning.row_argmax(q, axis=1)
+
+    def rows(q: Array, s: Array, runs: Array) -> Array:
+        """Q-values of states ``s`` (E, R) -> (E, R, A)."""
+        return q[(s[..., None] * n_actions + jnp.arange(n_actions)) * runs.shape[0] + runs[:, None]]
 
     def env_done(w: Array, t: Array) -> tuple[Array, Array]:
-        """(terminal, episode over) flags after a step, each (E,)."""
+        """(terminal, episode over) flags after a step, each (E, R)."""
         if static.episode_end == "fixed":
-            terminal = t >= cfg.horizon
+            terminal = jnp.broadcast_to(t >= cfg.horizon, w.shape)
             return terminal, terminal
         terminal = discretise.is_last_bins(w, t, grid)
         return terminal, terminal | (t >= static.max_steps)
 
-    def average_duplicates(index: Array, value: Array, mask: Array) -> Array:
-        """Divide each env's update by the number of envs writing the same entry."""
+    def average_duplicates(counts: Array, index: Array, value: Array, mask: Array):
+        """Divide each env's update by the number of envs of its run writing the same entry.
+
+        ``counts`` is an all-zero scratch table shaped like the Q-tables: the
+        envs' writes are counted into it, read back, and cleared again, which
+        is three scatter/gathers of E * R elements instead of an E x E
+        comparison per run.
+        """
         if n_envs == 1:
-            return value
-        same = (index[:, None] == index[None, :]) & mask[None, :]
-        return value / jnp.maximum(jnp.sum(same, axis=1), 1)
+            return counts, value
+        counts = qlearning.scatter_add(counts, index, mask.astype(jnp.float32))
+        seen = counts[index]
+        counts = counts.at[index].set(0.0, mode="promise_in_bounds")
+        return counts, value / jnp.maximum(seen, 1.0)
 
     def episode(state: TrainState, params: TrainParams) -> tuple[TrainState, EpisodeLog]:
         a = params.agent
+        n_runs = state.episode.shape[0]
+        runs = jnp.arange(n_runs)
         p_greedy = qlearning.greedy_probability(state.episode.astype(jnp.float32), a.eps0, a.t_eps)
-        draws = episode_draws(state.key, state.episode, static.max_steps, n_envs)
+        draws = jax.vmap(lambda k, i: episode_draws(k, i, static.max_steps, n_envs))(
+            state.key, state.episode
+        )  # (R, steps, E)
         learning = ~state.stopped
 
-        def day(carry: _StepCarry, u: Array) -> tuple[_StepCarry, None]:
-            s = discretise.state_index(carry.w, carry.t, grid)
-            q_s = rows(carry.q, s)
-            action = jax.vmap(qlearning.epsilon_greedy, in_axes=(0, 0, None))(q_s, u, p_greedy)
-            env_state = env.EnvState(w=carry.w, t=carry.t, feed=jnp.zeros_like(carry.w))
+        def day(carry: _StepCarry, xs: tuple[Array, Array]) -> tuple[_StepCarry, None]:
+            t, u = xs  # (), (E, R)
+            s = discretise.state_index(carry.w, t, grid)
+            q_s = rows(carry.q, s, runs)
+            action = per_decision(q_s, u, p_greedy)
+            t_vec = jnp.full(carry.w.shape, t, jnp.int32)
+            env_state = env.EnvState(w=carry.w, t=t_vec, feed=jnp.zeros_like(carry.w))
             _, nxt, r, _, _ = env_step(env_state, action, params.env)
-            terminal, over = env_done(nxt.w, nxt.t)
-            q_next = rows(carry.q, discretise.state_index(nxt.w, nxt.t, grid))
+            terminal, over = env_done(nxt.w, t + 1)
+            q_next = rows(carry.q, discretise.state_index(nxt.w, t + 1, grid), runs)
             discount = jnp.where(terminal, 0.0, a.gamma)
-            delta = jax.vmap(qlearning.td_error)(q_s, action, r, discount, q_next)
+            delta = per_td(q_s, action, r, discount, q_next)
             mask = carry.active & learning
-            index = s * n_actions + action
-            update = jnp.where(mask, a.alpha * average_duplicates(index, delta, mask), 0.0)
-            q = qlearning.scatter_add(carry.q, index, update)
-            active = carry.active & ~over
+            index = (s * n_actions + action) * n_runs + runs
+            counts, delta = average_duplicates(carry.counts, index, delta, mask)
+            q = qlearning.scatter_add(carry.q, index, jnp.where(mask, a.alpha * delta, 0.0))
             w = jnp.where(carry.active, nxt.w, carry.w)
-            t = jnp.where(carry.active, nxt.t, carry.t)
-            return _StepCarry(q=q, w=w, t=t, active=active), None
+            return _StepCarry(q=q, counts=counts, w=w, active=carry.active & ~over), None
 
-        w0 = jnp.full((n_envs,), params.env.w0, jnp.float32)
-        start = _StepCarry(q=state.q, w=w0, t=jnp.zeros((n_envs,), jnp.int32), active=jnp.ones((n_envs,), bool))
-        end, _ = jax.lax.scan(day, start, draws)
+        w0 = jnp.broadcast_to(params.env.w0, (n_envs, n_runs)).astype(jnp.float32)
+        counts = jnp.zeros(state.q.shape if n_envs > 1 else (0,), jnp.float32)
+        start = _StepCarry(q=state.q, counts=counts, w=w0, active=jnp.ones((n_envs, n_runs), bool))
+        steps = jnp.arange(static.max_steps, dtype=jnp.int32)
+        end, _ = jax.lax.scan(day, start, (steps, jnp.transpose(draws, (1, 2, 0))))
 
-        policy = qlearning.greedy_policy(end.q.reshape(n_states, n_actions))
-        changes = jnp.sum(policy != state.policy).astype(jnp.int32)
+        policy = policies(end.q.reshape(n_states, n_actions, n_runs))
+        changes = jnp.sum(policy != state.policy, axis=0).astype(jnp.int32)
         unchanged = jnp.where(changes == 0, state.unchanged + 1, 0)
         episode_count = state.episode + learning.astype(jnp.int32)
         patience_met = (static.stop_patience > 0) & (unchanged >= static.stop_patience)
@@ -244,7 +287,7 @@ def make_train(static: TrainStatic):
             key=state.key,
         )
         log = EpisodeLog(
-            policy_changes=jnp.where(learning, changes, -1), final_weight=jnp.mean(end.w)
+            policy_changes=jnp.where(learning, changes, -1), final_weight=jnp.mean(end.w, axis=0)
         )
         return new_state, log
 
@@ -252,22 +295,22 @@ def make_train(static: TrainStatic):
         def body(carry: TrainState, _):
             new, log = episode(carry, params)
             if not static.record_policy_changes:
-                log = EpisodeLog(policy_changes=jnp.zeros((), jnp.int32), final_weight=log.final_weight)
+                log = log._replace(policy_changes=jnp.zeros_like(log.policy_changes))
             return new, log
 
         return jax.lax.scan(body, state, None, length=static.chunk)
 
-    def train(key: Array, params: TrainParams) -> tuple[TrainState, EpisodeLog]:
+    def train(keys: Array, params: TrainParams) -> tuple[TrainState, EpisodeLog]:
         n_chunks = -(-static.episodes // static.chunk)
-        state = init(key, params)
+        state = init(keys, params)
         state, logs = jax.lax.scan(lambda s, _: run_chunk(s, params), state, None, length=n_chunks)
-        return state, jax.tree_util.tree_map(lambda x: x.reshape(-1), logs)
+        return state, jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]), logs)
 
     return init, run_chunk, train
 
 
 class FitResult(NamedTuple):
-    state: TrainState  # leaves with a leading run axis (R, ...)
+    state: TrainState  # the batch's final training state
     policy_changes: np.ndarray  # (R, episodes run), -1 after a run stopped
     seconds: float  # wall time of the chunks, compilation included
     compile_seconds: float  # time of the first chunk beyond the steady per-chunk time
@@ -290,14 +333,14 @@ def fit(
     Stops early once every run has met its stopping rule.
     """
     init, run_chunk, _ = make_train(static)
-    state = jax.jit(jax.vmap(init))(keys, params)
-    chunk = jax.jit(jax.vmap(run_chunk), donate_argnums=0)
+    state = jax.jit(init)(keys, params)
+    chunk = jax.jit(run_chunk, donate_argnums=0)
     n_chunks = -(-static.episodes // static.chunk)
     logs, t_start, first = [], time.perf_counter(), 0.0
     for i in range(n_chunks):
         t0 = time.perf_counter()
         state, log = chunk(state, params)
-        changes = np.asarray(log.policy_changes)
+        changes = np.asarray(log.policy_changes).T  # (R, chunk)
         logs.append(changes)
         if i == 0:
             first = time.perf_counter() - t0

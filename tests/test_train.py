@@ -58,10 +58,11 @@ def test_exploration_schedule_and_choice():
 def _trainer_vs_loop(static, params):
     _, _, fn = train.make_train(static)
     key = jax.random.PRNGKey(7)
-    state, log = jax.jit(fn)(key, params)
+    state, log = jax.jit(fn)(key[None], _batch(params, 1))
     draws = lambda episode: np.asarray(train.episode_draws(key, episode, static.max_steps, 1))[:, 0]  # noqa: E731
     oracle = loop.run(static, params, draws=draws)
-    return state, np.asarray(log.policy_changes), oracle
+    q = np.asarray(train.tables(state, static))[0].reshape(-1)
+    return int(state.episode[0]), q, np.asarray(log.policy_changes)[:, 0], oracle
 
 
 @pytest.mark.parametrize(
@@ -76,9 +77,9 @@ def _trainer_vs_loop(static, params):
 )
 def test_one_run_one_env_equals_plain_loop(kwargs):
     static, params = _setup(**kwargs)
-    state, changes, oracle = _trainer_vs_loop(static, params)
-    assert int(state.episode) == oracle.episodes
-    np.testing.assert_allclose(np.asarray(state.q), oracle.q, rtol=2e-4, atol=2e-6)
+    episodes, q, changes, oracle = _trainer_vs_loop(static, params)
+    assert episodes == oracle.episodes
+    np.testing.assert_allclose(q, oracle.q, rtol=2e-4, atol=2e-6)
     np.testing.assert_array_equal(changes[: oracle.episodes], oracle.policy_changes)
     assert np.all(changes[oracle.episodes:] == -1)
     assert np.count_nonzero(oracle.q) > 10  # the comparison is not between empty tables
@@ -93,14 +94,19 @@ def test_batched_shapes_and_determinism():
     init, run_chunk, fn = train.make_train(static)
     keys = jax.random.split(jax.random.PRNGKey(0), dims.R)
     batched = _batch(params, dims.R)
-    state, log = jax.jit(jax.vmap(fn))(keys, batched)
-    chex.assert_shape(state.q, dims["RQ"])
-    chex.assert_shape(state.policy, dims["RS"])
+    state, log = jax.jit(fn)(keys, batched)
+    chex.assert_shape(state.q, (dims.R * dims.Q,))
+    q = train.tables(state, static)
+    chex.assert_shape(q, (dims.R, S, A))
+    chex.assert_shape(state.policy, dims["SR"])
     chex.assert_shape([state.episode, state.stopped, state.unchanged], dims["R"])
-    chex.assert_shape([log.policy_changes, log.final_weight], dims["RN"])
-    again, _ = jax.jit(jax.vmap(fn))(keys, batched)
+    chex.assert_shape([log.policy_changes, log.final_weight], dims["NR"])
+    again, _ = jax.jit(fn)(keys, batched)
     np.testing.assert_array_equal(state.q, again.q)
-    assert not np.allclose(state.q[0], state.q[1])  # different seeds, different tables
+    assert not np.allclose(q[0], q[1])  # different seeds, different tables
+    # Runs of a batch are independent: run 2 alone gives the same table as in the batch.
+    alone, _ = jax.jit(fn)(keys[2:3], _batch(params, 1))
+    np.testing.assert_allclose(train.tables(alone, static)[0], q[2], rtol=1e-6, atol=1e-8)
 
 
 def test_several_envs_average_duplicate_updates():
@@ -109,19 +115,27 @@ def test_several_envs_average_duplicate_updates():
     static1, params = _setup(episodes=10)
     params = params._replace(agent=params.agent._replace(eps0=jnp.float32(0.0)))
     static2 = static1._replace(n_envs=2)
-    key = jax.random.PRNGKey(3)
-    one, _ = jax.jit(train.make_train(static1)[2])(key, params)
-    two, _ = jax.jit(train.make_train(static2)[2])(key, params)
+    key = jax.random.PRNGKey(3)[None]
+    one, _ = jax.jit(train.make_train(static1)[2])(key, _batch(params, 1))
+    two, _ = jax.jit(train.make_train(static2)[2])(key, _batch(params, 1))
     np.testing.assert_allclose(two.q, one.q, rtol=1e-6, atol=1e-8)
     assert np.count_nonzero(np.asarray(one.q)) > 0
 
 
+def test_several_envs_differ_and_learn():
+    static, params = _setup(episodes=30, n_envs=8)
+    key = jax.random.PRNGKey(3)[None]
+    state, log = jax.jit(train.make_train(static)[2])(key, _batch(params, 1))
+    one, _ = jax.jit(train.make_train(static._replace(n_envs=1))[2])(key, _batch(params, 1))
+    visited = np.count_nonzero(np.asarray(state.q))
+    assert visited > np.count_nonzero(np.asarray(one.q))  # 8 explorers cover more of the table
+
+
 def test_no_retrace_across_hyperparameters():
     static, params = _setup(episodes=10)
-    _, run_chunk, _ = train.make_train(static)
-    traced = chex.assert_max_traces(run_chunk, n=1)
-    chunk = jax.jit(jax.vmap(traced))
-    init = jax.jit(jax.vmap(train.make_train(static)[0]))
+    init, run_chunk, _ = train.make_train(static)
+    chunk = jax.jit(chex.assert_max_traces(run_chunk, n=1))
+    init = jax.jit(init)
     keys = jax.random.split(jax.random.PRNGKey(0), 2)
     for alpha, gamma, lam in ((0.1, 0.8, 0.5), (0.5, 0.99, 0.1), (0.2, 0.5, 0.0)):
         p = params._replace(

@@ -1,0 +1,125 @@
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+
+from aquajax import cli, config
+
+CONF = str(cli.conf_dir())
+TINY = ["train.episodes=20", "train.seeds=2", "train.chunk=10", "output.progress=false"]
+
+
+def _compose(overrides):
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        return compose(config_name="config", overrides=overrides)
+
+
+@pytest.mark.parametrize("system", ["cage", "tank"])
+@pytest.mark.parametrize("growth", ["paper", "thailand", "authors_code"])
+@pytest.mark.parametrize("reward", ["l2", "l2_l1", "l1"])
+def test_configs_compose_and_resolve(system, growth, reward):
+    cfg = _compose([f"system={system}", f"growth={growth}", f"reward={reward}"])
+    setup = config.resolve(cfg)
+    assert setup.static.env.system == system
+    assert setup.static.env.reward == reward
+    assert setup.static.env.n_actions == (6 if system == "cage" else 49)
+    assert setup.static.grid.n_states == 41 * 48  # dw 10 g over [6.24, 400], dt 7 over 335 days
+    assert setup.params.env.growth.Topt == (33.0 if growth == "paper" else 29.7)
+
+
+def test_documented_overrides_reach_the_settings():
+    cfg = _compose(["agent.alpha=0.3", "agent.gamma=0.95", "agent.eps0=0.5", "agent.t_eps=100",
+                    "reward.lam=0.2", "discretise.dw=15", "discretise.dt=10", "train.episodes=77",
+                    "train.seeds=3", "train.envs_per_run=4", "seed=5"])
+    s = config.resolve(cfg)
+    a = s.params.agent
+    assert (float(a.alpha), float(a.gamma), float(a.eps0), float(a.t_eps)) == pytest.approx(
+        (0.3, 0.95, 0.5, 100.0))
+    assert float(s.params.env.lam) == pytest.approx(0.2)
+    assert (s.static.grid.dw, s.static.grid.dt, s.static.episodes, s.static.n_envs) == (15.0, 10, 77, 4)
+    assert (s.seeds, s.seed) == (3, 5)
+
+
+def test_grid_batches_points_and_seeds():
+    cfg = _compose(TINY + ["+grid={agent.alpha: [0.1, 0.5], agent.gamma: [0.5, 0.7, 1.0]}"])
+    setup = config.resolve(cfg)
+    params, keys, points = config.batch(setup)
+    assert len(points) == 6 and keys.shape[0] == 12
+    np.testing.assert_allclose(params.agent.alpha[::2], [0.1] * 3 + [0.5] * 3)
+    np.testing.assert_allclose(params.agent.gamma[::2], [0.5, 0.7, 1.0] * 2)
+    np.testing.assert_array_equal(keys[0], keys[2])  # seed i shares its key across points
+
+
+@pytest.mark.parametrize(
+    "override, match",
+    [
+        ("agent.alpha=2", r"agent.alpha=2.0 is out of range"),
+        ("discretise.dw=-1", "discretise.dw=-1.0"),
+        ("system.n_feed=1", "needs >= 2 levels"),
+        ("system.feed_max=1.5", "0 < low < high <= 1"),
+        ("train.episodes=0", "train.episodes=0"),
+        ("train.episode_end=never", "unknown episode_end"),
+        ("+grid={agent.gamma: [0.5, 1.5]}", "agent.gamma=1.5"),
+        ("+grid={discretise.dw: [10, 15]}", "not a numeric hyperparameter"),
+        ("reference.path=/nonexistent.csv", "does not exist"),
+    ],
+)
+def test_bad_config_values(override, match):
+    with pytest.raises(ValueError, match=match):
+        config.resolve(_compose([override]))
+
+
+def test_tank_temperature_grid_outside_preset():
+    with pytest.raises(ValueError, match="outside the growth preset"):
+        config.resolve(_compose(["system=tank", "system.temp_max=35"]))
+
+
+def _cli(args, cwd):
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    return subprocess.run([sys.executable, "-m", "aquajax.cli", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_cli_end_to_end_writes_every_output(tmp_path):
+    ref = tmp_path / "ref.csv"
+    ref.write_text("day,weight\n0,6\n30,40\n60,90\n")
+    out = tmp_path / "run"
+    proc = _cli(TINY + [f"hydra.run.dir={out}", f"reference.path={ref}", "discretise.w_max=100"],
+                cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    for name in ("metrics.json", "q_tables.npz", "schedule.csv", "growth.png", "policy_improvement.png"):
+        assert (out / name).is_file(), name
+    metrics = json.loads((out / "metrics.json").read_text())
+    for name in ("mape", "mae", "rmse", "total_food", "final_weight", "fcr", "episodes"):
+        assert set(metrics[name]) == {"mean", "std", "per_seed"}
+        assert len(metrics[name]["per_seed"]) == 2
+        assert np.isclose(metrics[name]["mean"], np.mean(metrics[name]["per_seed"]))
+    lines = (out / "schedule.csv").read_text().splitlines()
+    assert lines[0].startswith("day,reference_weight_g,weight_g,feeding_level")
+    assert len(lines) == 1 + 61  # days 0..60
+    tables = np.load(out / "q_tables.npz")
+    assert tables["q"].shape[0] == 2
+    assert "outputs in" in proc.stdout
+
+
+def test_cli_bad_input_fails_cleanly(tmp_path):
+    out = tmp_path / "bad"
+    proc = _cli(["agent.gamma=3", f"hydra.run.dir={out}"], cwd=tmp_path)
+    assert proc.returncode == 2
+    assert "agent.gamma=3.0 is out of range" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert not out.exists()  # no partial output
+
+
+def test_cli_runs_from_any_directory_and_sweeps(tmp_path):
+    proc = _cli(["-m", *TINY, "train.episodes=10", "reward=l2,l1", "output.figures=false",
+                 f"hydra.sweep.dir={tmp_path / 'sweep'}"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    for job in ("0", "1"):
+        assert (tmp_path / "sweep" / job / "metrics.json").is_file()
+    assert Path(tmp_path / "sweep" / "multirun.yaml").is_file()
