@@ -19,6 +19,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 Array = jax.Array
 
@@ -118,6 +119,29 @@ def validate(params: GrowthParams) -> None:
             raise ValueError(f"growth switch {field}={getattr(p, field)} must be 0 or 1")
 
 
+def check_inputs(**values) -> None:
+    """Raise ValueError (one line, naming the value) for concrete inputs outside the model's domain.
+
+    Checks ``w`` > 0 g, ``f`` in (0, 1], ``DO``/``UIA`` >= 0 and finite ``T``;
+    traced values (inside jit) are skipped, so call sites stay jittable.
+    """
+    domains = {
+        "w": (lambda x: x > 0, "> 0 g"),
+        "f": (lambda x: (x > 0) & (x <= 1), "in (0, 1]"),
+        "T": (lambda x: np.isfinite(x), "finite (degC)"),
+        "DO": (lambda x: x >= 0, ">= 0 mg/l"),
+        "UIA": (lambda x: x >= 0, ">= 0 mg/l"),
+    }
+    for name, value in values.items():
+        if isinstance(value, jax.core.Tracer):
+            continue
+        x = np.asarray(value, dtype=float)
+        ok, allowed = domains[name]
+        bad = ~(np.isfinite(x) & ok(x))
+        if np.any(bad):
+            raise ValueError(f"{name}={x[bad].flat[0]} is outside the allowed range: {allowed}")
+
+
 def tau(T: Array, params: GrowthParams) -> Array:
     """Temperature factor tau(T) in (0, 1]; 1 at Topt."""
     p = params
@@ -158,6 +182,7 @@ def growth_rate(
     w: Array, f: Array, T: Array, DO: Array, UIA: Array, params: GrowthParams
 ) -> Array:
     """dw/dt in g/day (eq. 1) for weight ``w`` (g) and feeding level ``f`` in (0, 1]."""
+    check_inputs(w=w, f=f, T=T, DO=DO, UIA=UIA)
     p = params
     w = jnp.maximum(w, p.w_floor)
     return psi(f, T, DO, p) * v(UIA, p) * w**p.m - k(T, p) * w**p.n
@@ -191,6 +216,7 @@ def integrate(
         raise ValueError(f"unknown integrator {method!r}; allowed: {list(INTEGRATORS)}")
     if not (isinstance(substeps, int) and substeps >= 1):
         raise ValueError(f"substeps={substeps!r} must be an integer >= 1")
+    check_inputs(w=w, f=f, T=T, DO=DO, UIA=UIA)
     h = days / substeps
 
     def rate(x):
@@ -207,9 +233,11 @@ def integrate(
             x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         return jnp.maximum(x, params.w_floor)
 
-    for _ in range(substeps):
-        w = one(w)
-    return w
+    if substeps == 1:
+        return one(w)
+    shape = jnp.broadcast_shapes(*(jnp.shape(x) for x in (w, f, T, DO, UIA, days)))
+    w = jnp.broadcast_to(jnp.asarray(w, jnp.float32), shape)
+    return jax.lax.fori_loop(0, substeps, lambda _, x: one(x), w)
 
 
 def daily_ration(w: Array, f: Array, params: GrowthParams) -> Array:

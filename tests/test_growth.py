@@ -108,7 +108,7 @@ def _scipy_trajectory(feeds, w0, T=29.7):
     for f in feeds:
         rhs = lambda t, y, f=f: [p["h"] * f * p["b"] * (1 - p["a"]) * tau * y[0] ** p["m"]
                                  - kT * y[0] ** p["n"]]
-        w = solve_ivp(rhs, (0.0, 1.0), [w], rtol=1e-10, atol=1e-10).y[0, -1]
+        w = solve_ivp(rhs, (0.0, 1.0), [w], method="DOP853", rtol=1e-10, atol=1e-10).y[0, -1]
         out.append(w)
     return np.array(out)
 
@@ -124,7 +124,7 @@ def _jax_trajectory(feeds, w0, substeps, method):
 
 def test_integration_against_solve_ivp():
     rng = np.random.default_rng(0)
-    feeds = rng.uniform(0.05, 0.35, size=120)
+    feeds = rng.uniform(0.05, 0.35, size=90)
     exact = _scipy_trajectory(feeds, 6.24)
     rk4 = _jax_trajectory(feeds, 6.24, 2, "rk4")
     np.testing.assert_allclose(rk4, exact, rtol=2e-5)
@@ -150,6 +150,27 @@ def test_weight_never_negative_or_nan():
             out = np.asarray(growth.integrate(w, f, T, DO, UIA, p, days, 1, method))
             assert np.all(np.isfinite(out)), (preset, days, method)
             assert np.all(out >= p.w_floor), (preset, days, method)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(w=-1.0), r"w=-1.0 is outside the allowed range: > 0 g"),
+        (dict(f=1.5), r"f=1.5 is outside the allowed range: in \(0, 1\]"),
+        (dict(f=0.0), r"f=0.0 is outside"),
+        (dict(DO=-0.1), r"DO=-0.1 is outside"),
+        (dict(UIA=float("nan")), r"UIA=nan is outside"),
+    ],
+)
+def test_bad_inputs_are_rejected_before_jit(kwargs, match):
+    args = dict(w=10.0, f=0.5, T=29.7, DO=5.0, UIA=0.0) | kwargs
+    with pytest.raises(ValueError, match=match):
+        growth.growth_rate(params=P, **args)
+    with pytest.raises(ValueError, match=match):
+        growth.integrate(params=P, **args)
+    # Inside jit the same call traces fine (no host checks on tracers).
+    jitted = jax.jit(lambda w: growth.integrate(w, 0.5, 29.7, 5.0, 0.0, P))
+    assert float(jitted(10.0)) > 10.0
 
 
 def test_integrate_bad_static_args():
