@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import discretise, env, forcing, growth, reference, train
+from aquajax import discretise, env, forcing, growth, reference, rewards, train
 
 # Grid keys that are numeric pytree leaves (one compilation for the whole grid).
 GRID_KEYS = {
@@ -29,11 +29,13 @@ GRID_KEYS = {
     "agent.q_init": ("agent", "q_init"),
     "agent.q_init_max_feed": ("agent", "q_init_max_feed"),
     "reward.lam": ("env", "lam"),
+    "reward.kind": ("env", "reward_weights"),  # values are reward names: l2, l2_l1, l1
     "system.step_days": ("env", "step_days"),
 }
 
 
 class Setup(NamedTuple):
+    reward: str  # reward name of the configuration (a grid may vary it)
     reference: reference.Reference
     static: train.TrainStatic
     params: train.TrainParams  # one run, scalar leaves
@@ -105,13 +107,13 @@ def resolve(cfg: Any) -> Setup:
     )
     env_cfg = env.EnvConfig(
         system=kind, n_feed=n_feed, n_temp=n_temp, horizon=horizon,
-        reward=rewardc["kind"], reward_timing=rewardc.get("timing", "current"),
+        reward_timing=rewardc.get("timing", "current"),
         substeps=_number("system", "substeps", sysc.get("substeps", 1), integer=True),
         integrator=sysc.get("integrator", "euler"),
     )
     env.check_config(env_cfg)
     env_params = env.make_params(
-        g, ref.weight, water, feeds, temps,
+        g, ref.weight, water, feeds, temps, reward=rewardc["kind"],
         lam=_number("reward", "lam", rewardc["lam"]),
         step_days=_number("system", "step_days", sysc.get("step_days", 1.0)),
     )
@@ -150,12 +152,17 @@ def resolve(cfg: Any) -> Setup:
         if key not in GRID_KEYS:
             raise ValueError(f"grid key {key!r} is not a numeric hyperparameter; allowed: {sorted(GRID_KEYS)}")
         if not isinstance(values, (list, tuple)) or not values:
-            raise ValueError(f"grid.{key}={values!r} must be a non-empty list of numbers")
-        grid_cfg[key] = [float(_number("grid", key, v)) for v in values]
+            raise ValueError(f"grid.{key}={values!r} must be a non-empty list")
+        if key == "reward.kind":
+            for v in values:
+                rewards.weights(v)  # raises on an unknown name
+            grid_cfg[key] = [str(v) for v in values]
+        else:
+            grid_cfg[key] = [float(_number("grid", key, v)) for v in values]
     seeds = _number("train", "seeds", trainc.get("seeds", 1), integer=True)
     if seeds < 1:
         raise ValueError(f"train.seeds={seeds} must be >= 1")
-    setup = Setup(ref, static, train.TrainParams(env_params, agent), grid_cfg, seeds,
+    setup = Setup(rewardc["kind"], ref, static, train.TrainParams(env_params, agent), grid_cfg, seeds,
                   _number("", "seed", cfg.get("seed", 0), integer=True))
     for point in grid_points(setup):  # validate every grid point before compiling
         p = apply_point(setup.params, point)
@@ -173,12 +180,13 @@ def grid_points(setup: Setup) -> list[dict[str, float]]:
     return [dict(zip(keys, combo)) for combo in itertools.product(*(setup.grid[k] for k in keys))]
 
 
-def apply_point(params: train.TrainParams, point: Mapping[str, float]) -> train.TrainParams:
+def apply_point(params: train.TrainParams, point: Mapping[str, float | str]) -> train.TrainParams:
     """``params`` with the grid values of ``point`` substituted."""
     for key, value in point.items():
         group, field = GRID_KEYS[key]
+        leaf = rewards.weights(value) if key == "reward.kind" else np.float32(value)
         part = getattr(params, group)
-        params = params._replace(**{group: part._replace(**{field: jnp.float32(value)})})
+        params = params._replace(**{group: part._replace(**{field: jnp.asarray(leaf)})})
     return params
 
 
@@ -202,7 +210,7 @@ def describe(setup: Setup) -> dict[str, Any]:
     """A JSON-ready summary of the resolved settings (for outputs and reports)."""
     s = setup.static
     return {
-        "system": s.env.system, "reward": s.env.reward, "reward_timing": s.env.reward_timing,
+        "system": s.env.system, "reward": setup.reward, "reward_timing": s.env.reward_timing,
         "n_actions": s.env.n_actions, "horizon_steps": s.env.horizon,
         "n_states": s.grid.n_states, "n_wbins": s.grid.n_wbins, "n_tbins": s.grid.n_tbins,
         "dw": s.grid.dw, "dt": s.grid.dt, "envs_per_run": s.n_envs, "episodes": s.episodes,

@@ -37,8 +37,7 @@ class EnvConfig(NamedTuple):
     n_feed: int  # number of feeding levels
     n_temp: int  # number of temperature levels (1 for cages)
     horizon: int  # steps in the culture period (days from first to last reference day)
-    reward: str = "l2"  # "l2", "l2_l1" or "l1"
-    reward_timing: str = "current"  # error at the state's weight ("current") or after the step ("next")
+    reward_timing: str = "current"  # rewards.TIMINGS: "current" (paper), "next", "previous" (authors' code)
     substeps: int = 1  # integrator sub-steps per decision
     integrator: str = "euler"  # "euler" or "rk4"
 
@@ -56,6 +55,7 @@ class EnvParams(NamedTuple):
     w0: Array  # (), stocking weight, g
     feed_levels: Array  # (n_feed,), relative feeding levels in (0, 1]
     temperatures: Array  # (n_temp,), tank temperatures, degC (ignored for cages)
+    reward_weights: Array  # (4,), weights of e^2, |e|, f^2, |f| (rewards.WEIGHTS)
     lam: Array  # (), feed penalty of the reward
     step_days: Array  # (), days integrated per decision (paper 1; authors' code 7)
 
@@ -89,8 +89,6 @@ def check_config(config: EnvConfig) -> None:
         raise ValueError(f"tank temperature grid needs >= 2 levels, got n_temp={config.n_temp}")
     if config.system == "cage" and config.n_temp != 1:
         raise ValueError(f"cages have no temperature action: n_temp={config.n_temp} must be 1")
-    if config.reward not in rewards.REWARDS:
-        raise ValueError(f"unknown reward {config.reward!r}; allowed: {list(rewards.REWARDS)}")
     if config.reward_timing not in rewards.TIMINGS:
         raise ValueError(
             f"unknown reward_timing {config.reward_timing!r}; allowed: {list(rewards.TIMINGS)}"
@@ -174,9 +172,11 @@ def step(
     t_next = state.t + 1
     if config.reward_timing == "current":
         error = rewards.tracking_error(state.w, _at(params.w_ref, state.t))
+    elif config.reward_timing == "previous":
+        error = rewards.tracking_error(state.w, _at(params.w_ref, jnp.maximum(state.t - 1, 0)))
     else:
         error = rewards.tracking_error(w_next, _at(params.w_ref, t_next))
-    r = rewards.reward(config.reward, error, f, params.lam)
+    r = rewards.reward(params.reward_weights, error, f, params.lam)
     new_state = EnvState(w=w_next, t=t_next, feed=state.feed + ration)
     done = t_next >= config.horizon
     return observe(new_state, params), new_state, r, done, StepInfo(f=f, T=T, ration=ration, error=error)
@@ -188,6 +188,7 @@ def make_params(
     forcing: Forcing,
     feed_levels: np.ndarray,
     temperatures: np.ndarray | None = None,
+    reward: str = "l2",
     lam: float = 0.5,
     step_days: float = 1.0,
 ) -> EnvParams:
@@ -199,6 +200,7 @@ def make_params(
       forcing: water conditions per step (at least one value).
       feed_levels: (n_feed,) feeding levels, each in (0, 1].
       temperatures: (n_temp,) tank temperatures within [Tmin, Tmax]; None for cages.
+      reward: "l2", "l2_l1" or "l1".
       lam: feed penalty lambda >= 0.
       step_days: days integrated per decision, > 0.
     """
@@ -232,6 +234,7 @@ def make_params(
         w0=as32(w_ref[0]),
         feed_levels=as32(feed_levels),
         temperatures=as32(temperatures),
+        reward_weights=as32(rewards.weights(reward)),
         lam=as32(lam),
         step_days=as32(step_days),
     )

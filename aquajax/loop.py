@@ -61,6 +61,7 @@ def run(static: TrainStatic, params: TrainParams, draws=None, seed: int = 0) -> 
     feeds = list(map(float, np.asarray(e.feed_levels)))
     temps = list(map(float, np.asarray(e.temperatures)))
     lam, days = float(e.lam), float(e.step_days) / cfg.substeps
+    c = [float(x) for x in np.asarray(e.reward_weights)]
     alpha, gamma, eps0, t_eps = (float(x) for x in (a.alpha, a.gamma, a.eps0, a.t_eps))
     n_a, n_s = cfg.n_actions, grid.n_states
     row = [float(a.q_init) + (float(a.q_init_max_feed) if i // cfg.n_temp == cfg.n_feed - 1 else 0.0) for i in range(n_a)]
@@ -101,13 +102,13 @@ def run(static: TrainStatic, params: TrainParams, draws=None, seed: int = 0) -> 
             for _ in range(cfg.substeps):
                 w2 = _growth_step(w2, f, T, at(DO_f, t), at(UIA_f, t), g, days)
             t2 = t + 1
-            err = error_of(w, t) if cfg.reward_timing == "current" else error_of(w2, t2)
-            if cfg.reward == "l2":
-                r = -(err**2) - lam * f**2
-            elif cfg.reward == "l2_l1":
-                r = -(err**2) - lam * abs(f)
+            if cfg.reward_timing == "current":
+                err = error_of(w, t)
+            elif cfg.reward_timing == "previous":
+                err = error_of(w, max(t - 1, 0))
             else:
-                r = -abs(err) - lam * abs(f)
+                err = error_of(w2, t2)
+            r = -(c[0] * err**2 + c[1] * abs(err)) - lam * (c[2] * f**2 + c[3] * abs(f))
             if static.episode_end == "fixed":
                 terminal = over = t2 >= cfg.horizon
             else:

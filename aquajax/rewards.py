@@ -1,24 +1,34 @@
 """Rewards of the tracking MDP (paper eq. 8 and section 5.3).
 
-With the relative tracking error e = (w - w^d) / w^d and the feeding level f:
+With the relative tracking error e = (w - w^d) / w^d and the feeding level f,
+every reward is  r = -(c0 e^2 + c1 |e|) - lam (c2 f^2 + c3 |f|)  with weights c:
 
-    l2    : r = -(e^2)  - lam * f^2
-    l2_l1 : r = -(e^2)  - lam * |f|
-    l1    : r = -|e|    - lam * |f|
+    l2    : r = -(e^2)  - lam * f^2      c = (1, 0, 1, 0)
+    l2_l1 : r = -(e^2)  - lam * |f|      c = (1, 0, 0, 1)
+    l1    : r = -|e|    - lam * |f|      c = (0, 1, 0, 1)
 
-Which weight enters e (the state's weight before the step, as in the paper, or
-the weight after the step) is the environment's ``reward_timing``.
+The weights are numeric pytree leaves, so the three rewards of the paper's
+Table 4 train in one compiled call.
+
+Which weight and which reference day enter e is the environment's
+``reward_timing`` (see ``TIMINGS``).
 """
 
 from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 Array = jax.Array
 
-REWARDS = ("l2", "l2_l1", "l1")
-TIMINGS = ("current", "next")
+WEIGHTS = {"l2": (1.0, 0.0, 1.0, 0.0), "l2_l1": (1.0, 0.0, 0.0, 1.0), "l1": (0.0, 1.0, 0.0, 1.0)}
+REWARDS = tuple(WEIGHTS)
+# Which weight and reference day enter e on the step from day t to t + 1:
+#   current : w_t     against w^d_t      (the paper, eq. 8: the weight of the state s_t)
+#   next    : w_{t+1} against w^d_{t+1}  (the consequence of the action)
+#   previous: w_t     against w^d_{t-1}  (the authors' public code; day 0 uses w^d_0)
+TIMINGS = ("current", "next", "previous")
 
 
 def tracking_error(w: Array, w_ref: Array) -> Array:
@@ -26,19 +36,22 @@ def tracking_error(w: Array, w_ref: Array) -> Array:
     return (w - w_ref) / w_ref
 
 
-def reward(kind: str, e: Array, f: Array, lam: Array) -> Array:
+def weights(kind: str) -> np.ndarray:
+    """The weights c (4,) of a named reward."""
+    if kind not in WEIGHTS:
+        raise ValueError(f"unknown reward {kind!r}; allowed: {list(REWARDS)}")
+    return np.asarray(WEIGHTS[kind], np.float32)
+
+
+def reward(c: Array, e: Array, f: Array, lam: Array) -> Array:
     """Reward for tracking error ``e`` and feeding level ``f`` (broadcasting).
 
     Args:
-      kind: "l2", "l2_l1" or "l1" (static).
+      c: (4,) weights of e^2, |e|, f^2, |f| (see ``WEIGHTS``).
       e: relative tracking error.
       f: feeding level in (0, 1].
       lam: feed penalty weight lambda >= 0.
     """
-    if kind == "l2":
-        return -(e**2) - lam * f**2
-    if kind == "l2_l1":
-        return -(e**2) - lam * jnp.abs(f)
-    if kind == "l1":
-        return -jnp.abs(e) - lam * jnp.abs(f)
-    raise ValueError(f"unknown reward {kind!r}; allowed: {list(REWARDS)}")
+    tracking = c[0] * e**2 + c[1] * jnp.abs(e)
+    feeding = c[2] * f**2 + c[3] * jnp.abs(f)
+    return -tracking - lam * feeding

@@ -26,7 +26,7 @@ def test_configs_compose_and_resolve(system, growth, reward):
     cfg = _compose([f"system={system}", f"growth={growth}", f"reward={reward}"])
     setup = config.resolve(cfg)
     assert setup.static.env.system == system
-    assert setup.static.env.reward == reward
+    assert setup.reward == reward
     assert setup.static.env.n_actions == (6 if system == "cage" else 49)
     assert setup.static.grid.n_states == 41 * 48  # dw 10 g over [6.24, 400], dt 7 over 335 days
     assert setup.params.env.growth.Topt == (33.0 if growth == "paper" else 29.7)
@@ -43,6 +43,16 @@ def test_documented_overrides_reach_the_settings():
     assert float(s.params.env.lam) == pytest.approx(0.2)
     assert (s.static.grid.dw, s.static.grid.dt, s.static.episodes, s.static.n_envs) == (15.0, 10, 77, 4)
     assert (s.seeds, s.seed) == (3, 5)
+
+
+def test_grid_over_reward_kinds():
+    setup = config.resolve(_compose(TINY + ["+grid={reward.kind: [l2, l2_l1, l1]}"]))
+    params, _, points = config.batch(setup)
+    assert [p["reward.kind"] for p in points] == ["l2", "l2_l1", "l1"]
+    np.testing.assert_array_equal(params.env.reward_weights[::2],
+                                  [[1, 0, 1, 0], [1, 0, 0, 1], [0, 1, 0, 1]])
+    with pytest.raises(ValueError, match="unknown reward 'l3'"):
+        config.resolve(_compose(TINY + ["+grid={reward.kind: [l2, l3]}"]))
 
 
 def test_grid_batches_points_and_seeds():

@@ -11,7 +11,7 @@ REF = reference.thailand()
 
 
 def _cage(n_feed=6, timing="current", **kw):
-    cfg = env.EnvConfig("cage", n_feed, 1, REF.n_steps, reward="l2", reward_timing=timing)
+    cfg = env.EnvConfig("cage", n_feed, 1, REF.n_steps, reward_timing=timing)
     params = env.make_params(P, REF.weight, forcing.constant(len(REF.weight)), env.feed_grid(n_feed), **kw)
     return cfg, params
 
@@ -46,6 +46,16 @@ def test_reward_after_step_option():
     _, s2, r, _, info = env.step(None, state, jnp.int32(5), params, cfg)
     e = (float(s2.w) - REF.weight[1]) / REF.weight[1]
     assert float(r) == pytest.approx(-(e**2) - 0.5 * 1.0, rel=1e-5)
+
+
+def test_reward_against_previous_day_option():
+    cfg, params = _cage(timing="previous")
+    _, state = env.reset(None, params)
+    later = state._replace(w=jnp.float32(30.0), t=jnp.int32(10))
+    _, _, r, _, info = env.step(None, later, jnp.int32(0), params, cfg)
+    e = (30.0 - REF.weight[9]) / REF.weight[9]
+    assert float(info.error) == pytest.approx(e, rel=1e-5)
+    assert float(r) == pytest.approx(-(e**2) - 0.5 * 0.01**2, rel=1e-5)
 
 
 def test_tank_action_grid_and_done():
@@ -103,7 +113,10 @@ def test_batched_params_axis():
          "reference weights"),
         (lambda: env.check_config(env.EnvConfig("pond", 3, 1, 10)), "unknown system 'pond'"),
         (lambda: env.check_config(env.EnvConfig("tank", 3, 1, 10)), "n_temp=1"),
-        (lambda: env.check_config(env.EnvConfig("cage", 3, 1, 10, reward="l3")), "unknown reward"),
+        (lambda: env.make_params(P, REF.weight, forcing.constant(1), env.feed_grid(3), reward="l3"),
+         "unknown reward 'l3'"),
+        (lambda: env.check_config(env.EnvConfig("cage", 3, 1, 10, reward_timing="later")),
+         "unknown reward_timing"),
         (lambda: forcing.constant(10, DO=-1.0), "DO=-1.0"),
     ],
 )

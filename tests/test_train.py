@@ -13,9 +13,9 @@ SHORT = reference.thailand(1, 57)  # 56 steps: fast, and long enough to cross ti
 def _setup(system="cage", reward="l2", timing="current", episode_end="fixed", episodes=40,
            n_envs=1, patience=0, max_steps=None, chunk=10, gamma=0.8, lam=0.5, q_max=0.0, dw=10.0):
     n_temp = 3 if system == "tank" else 1
-    cfg = env.EnvConfig(system, 4, n_temp, SHORT.n_steps, reward=reward, reward_timing=timing)
+    cfg = env.EnvConfig(system, 4, n_temp, SHORT.n_steps, reward_timing=timing)
     temps = env.temperature_grid(3, 29.6, 30.7, P) if system == "tank" else None
-    ep = env.make_params(P, SHORT.weight, forcing.constant(1), env.feed_grid(4), temps, lam=lam)
+    ep = env.make_params(P, SHORT.weight, forcing.constant(1), env.feed_grid(4), temps, reward, lam=lam)
     grid = discretise.make(dw, 7, SHORT.w0, 60.0, SHORT.n_steps)
     static = train.TrainStatic(
         cfg, grid, n_envs=n_envs, episodes=episodes, chunk=chunk, episode_end=episode_end,
@@ -71,7 +71,7 @@ def _trainer_vs_loop(static, params):
         dict(),
         dict(reward="l1", timing="next", gamma=0.99),
         dict(system="tank", reward="l2_l1", q_max=1.0),
-        dict(episode_end="last_bins", max_steps=80, dw=5.0),
+        dict(episode_end="last_bins", max_steps=80, dw=5.0, timing="previous"),
         dict(patience=2, episodes=200, chunk=25),
     ],
 )
