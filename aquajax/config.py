@@ -35,6 +35,8 @@ GRID_KEYS = {
 
 
 class Setup(NamedTuple):
+    experiment: str | None  # name of the experiment config, if any
+    mdp: str | None  # name of the MDP preset, if known
     reward: str  # reward name of the configuration (a grid may vary it)
     reference: reference.Reference
     static: train.TrainStatic
@@ -99,12 +101,15 @@ def resolve(cfg: Any) -> Setup:
         )
     else:
         n_temp, temps = 1, None
-    water = forcing.constant(
-        horizon + 1,
-        T=_number("system", "temperature", sysc["temperature"]),
-        DO=_number("system", "DO", sysc["DO"]),
-        UIA=_number("system", "UIA", sysc["UIA"]),
-    )
+    if sysc.get("forcing_path"):
+        water = forcing.load_csv(sysc["forcing_path"], int(ref.day[0]), horizon + 1)
+    else:
+        water = forcing.constant(
+            horizon + 1,
+            T=_number("system", "temperature", sysc["temperature"]),
+            DO=_number("system", "DO", sysc["DO"]),
+            UIA=_number("system", "UIA", sysc["UIA"]),
+        )
     env_cfg = env.EnvConfig(
         system=kind, n_feed=n_feed, n_temp=n_temp, horizon=horizon,
         reward_timing=rewardc.get("timing", "current"),
@@ -162,7 +167,7 @@ def resolve(cfg: Any) -> Setup:
     seeds = _number("train", "seeds", trainc.get("seeds", 1), integer=True)
     if seeds < 1:
         raise ValueError(f"train.seeds={seeds} must be >= 1")
-    setup = Setup(rewardc["kind"], ref, static, train.TrainParams(env_params, agent), grid_cfg, seeds,
+    setup = Setup(cfg.get("experiment"), cfg.get("mdp_name"), rewardc["kind"], ref, static, train.TrainParams(env_params, agent), grid_cfg, seeds,
                   _number("", "seed", cfg.get("seed", 0), integer=True))
     for point in grid_points(setup):  # validate every grid point before compiling
         p = apply_point(setup.params, point)
@@ -210,6 +215,7 @@ def describe(setup: Setup) -> dict[str, Any]:
     """A JSON-ready summary of the resolved settings (for outputs and reports)."""
     s = setup.static
     return {
+        "experiment": setup.experiment, "mdp": setup.mdp,
         "system": s.env.system, "reward": setup.reward, "reward_timing": s.env.reward_timing,
         "n_actions": s.env.n_actions, "horizon_steps": s.env.horizon,
         "n_states": s.grid.n_states, "n_wbins": s.grid.n_wbins, "n_tbins": s.grid.n_tbins,

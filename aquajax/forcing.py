@@ -9,6 +9,9 @@ reads the last value.
 
 from __future__ import annotations
 
+import csv
+import math
+from pathlib import Path
 from typing import NamedTuple
 
 import jax
@@ -45,6 +48,45 @@ def constant(
         raise ValueError(f"forcing temperature T={T} must be finite")
     full = lambda x: np.full(n_days, float(x), np.float32)  # noqa: E731
     return Forcing(T=full(T), DO=full(DO), UIA=full(UIA))
+
+
+def load_csv(path: str | Path, first_day: int, n_days: int) -> Forcing:
+    """Water conditions from a CSV (header ``day,temperature`` and optionally ``DO``, ``UIA``).
+
+    Values are interpolated linearly to the ``n_days`` days from ``first_day``
+    (the culture days); days outside the file's range take its first or last value.
+
+    Raises:
+      ValueError: one line naming the file and the problem.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"forcing file {str(path)!r} does not exist")
+    with path.open(newline="") as handle:
+        reader = csv.DictReader(handle)
+        columns = [c.strip() for c in (reader.fieldnames or [])]
+        for needed in ("day", "temperature"):
+            if needed not in columns:
+                raise ValueError(f"forcing file {str(path)!r} has no column {needed!r} (columns: {columns})")
+        rows = list(reader)
+    names = [c for c in ("day", "temperature", "DO", "UIA") if c in columns]
+    data = {c: [] for c in names}
+    for line, row in enumerate(rows, start=2):
+        for c in names:
+            text = (row.get(c) or "").strip()
+            try:
+                value = float(text)
+            except ValueError:
+                raise ValueError(f"forcing file {str(path)!r} line {line}: {c}={text!r} is not a number") from None
+            if not math.isfinite(value):
+                raise ValueError(f"forcing file {str(path)!r} line {line}: {c}={text!r} is not finite")
+            data[c].append(value)
+    days = np.asarray(data["day"])
+    if len(days) < 1 or np.any(np.diff(days) <= 0):
+        raise ValueError(f"forcing file {str(path)!r}: days must be strictly increasing and non-empty")
+    grid = np.arange(first_day, first_day + n_days)
+    at = {c: np.interp(grid, days, data[c]) for c in names if c != "day"}
+    return profile(at["temperature"], at.get("DO"), at.get("UIA"))
 
 
 def profile(T, DO=None, UIA=None) -> Forcing:

@@ -1,11 +1,14 @@
 # aquajax default configuration: the paper's cage experiment (section 5, Tables 1-3).
 # Every choice the paper leaves open is a named value here; see README "Where each choice lives".
 defaults:
+  - _self_                 # first, so that the groups below (and mdp) override these values
   - system: cage
   - growth: thailand
   - reward: l2
-  - _self_
+  - mdp: tracking          # tracking | literal | authors_code: see README "Reproducing the paper"
 
+experiment: null           # name of the experiment (set by conf/experiment/*.yaml)
+mdp_name: null             # set by the mdp preset (conf/mdp/*.yaml), recorded in the outputs
 seed: 0                    # base seed; run i of the batch uses PRNGKey(seed) split into seeds keys
 
 reference:

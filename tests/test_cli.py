@@ -32,6 +32,31 @@ def test_configs_compose_and_resolve(system, growth, reward):
     assert setup.params.env.growth.Topt == (33.0 if growth == "paper" else 29.7)
 
 
+@pytest.mark.parametrize("system", ["cage", "tank"])
+def test_mdp_presets(system):
+    literal = config.resolve(_compose([f"system={system}", "mdp=literal"]))
+    assert literal.static.env.reward_timing == "current"
+    assert float(literal.params.agent.gamma) == pytest.approx(0.8)
+    assert float(literal.params.env.lam) == pytest.approx(0.5)
+    assert literal.static.stop_patience == 1 and literal.mdp == "literal"
+    tracking = config.resolve(_compose([f"system={system}"]))  # the default
+    assert tracking.mdp == "tracking" and tracking.static.env.reward_timing == "next"
+    code = config.resolve(_compose([f"system={system}", "mdp=authors_code"]))
+    assert float(code.params.env.step_days) == 7.0
+    assert float(code.params.env.growth.h) == 1.0 and float(code.params.env.growth.apply_do_uia) == 0.0
+    assert code.static.episode_end == "last_bins" and code.static.env.reward_timing == "previous"
+    assert code.static.grid.dt == 10
+    factor = 0.7 if system == "cage" else 1.2
+    assert code.static.stop_patience == int(np.ceil(factor * code.static.grid.n_states))
+    assert float(code.params.agent.t_eps) == (500.0 if system == "cage" else 200.0)
+    if system == "tank":
+        temps = np.asarray(code.params.env.temperatures)
+        np.testing.assert_allclose(temps[[0, -1]], [29.64, 30.76], rtol=1e-6)
+    # Command-line values still win over the preset.
+    again = config.resolve(_compose([f"system={system}", "mdp=authors_code", "agent.gamma=0.9"]))
+    assert float(again.params.agent.gamma) == pytest.approx(0.9)
+
+
 def test_documented_overrides_reach_the_settings():
     cfg = _compose(["agent.alpha=0.3", "agent.gamma=0.95", "agent.eps0=0.5", "agent.t_eps=100",
                     "reward.lam=0.2", "discretise.dw=15", "discretise.dt=10", "train.episodes=77",
@@ -82,6 +107,22 @@ def test_grid_batches_points_and_seeds():
 def test_bad_config_values(override, match):
     with pytest.raises(ValueError, match=match):
         config.resolve(_compose([override]))
+
+
+def test_forcing_profile_from_csv(tmp_path):
+    path = tmp_path / "water.csv"
+    path.write_text("day,temperature,DO\n1,28.0,5.0\n336,31.0,0.65\n")
+    setup = config.resolve(_compose([f"system.forcing_path={path}"]))
+    T, DO = np.asarray(setup.params.env.forcing.T), np.asarray(setup.params.env.forcing.DO)
+    assert T.shape == (336,) and T[0] == pytest.approx(28.0) and T[-1] == pytest.approx(31.0)
+    assert DO[-1] == pytest.approx(0.65)
+    assert np.all(np.asarray(setup.params.env.forcing.UIA) == 0.0)
+    path.write_text("day,temp\n1,28\n")
+    with pytest.raises(ValueError, match="no column 'temperature'"):
+        config.resolve(_compose([f"system.forcing_path={path}"]))
+    path.write_text("day,temperature,DO\n1,28,-1\n")
+    with pytest.raises(ValueError, match="DO profile must hold finite values >= 0"):
+        config.resolve(_compose([f"system.forcing_path={path}"]))
 
 
 def test_tank_temperature_grid_outside_preset():

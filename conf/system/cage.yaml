@@ -8,7 +8,14 @@ n_temp: 1
 temp_min: null
 temp_max: null
 DO: 5.0                    # dissolved oxygen, mg/l (non-limiting; see README on "DO = 0.3")
-UIA: 0.0                   # un-ionised ammonia, mg/l (non-limiting)
+UIA: 0.0
+forcing_path: null         # CSV day,temperature[,DO,UIA] per culture day; replaces temperature/DO/UIA above                   # un-ionised ammonia, mg/l (non-limiting)
 step_days: 1.0             # days of growth integrated per daily decision (authors' code: 7)
 substeps: 1                # integrator sub-steps per decision
 integrator: euler          # euler (the paper) or rk4
+# Values of the authors' public code for this system (used by mdp=authors_code).
+authors_code:
+  t_eps: 500.0
+  stop_patience_per_state: 0.7
+  temp_min: null
+  temp_max: null

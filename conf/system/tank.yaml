@@ -9,6 +9,14 @@ temp_min: 29.6             # Table 3: temperature action space [29.6, 30.7] C
 temp_max: 30.7
 DO: 5.0
 UIA: 0.0
+forcing_path: null         # CSV day,temperature[,DO,UIA] per culture day; replaces temperature/DO/UIA above
 step_days: 1.0
 substeps: 1
 integrator: euler
+# Values of the authors' public code for this system (used by mdp=authors_code):
+# temperatures linspace(Tmin + 2, Tmax - 1) of the thailand calibration.
+authors_code:
+  t_eps: 200.0
+  stop_patience_per_state: 1.2
+  temp_min: 29.64
+  temp_max: 30.76

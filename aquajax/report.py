@@ -1,0 +1,284 @@
+"""``aquajax-report``: the paper's tables beside ours, and its conclusions checked.
+
+    aquajax-report results/paper_table5/tracking        # writes report.md and report.csv there
+
+Reads every ``metrics.json`` below the given directory (the jobs of a sweep and
+the points of a grid), groups them by the configuration keys of the paper's
+table (Table 4: dw, dt, reward; Table 5: alpha, gamma; Table 6: t_eps), and
+writes one row per configuration: our mean +- std over seeds for the training
+episodes, MAPE, MAE, RMSE, total food, final weight and FCR, with the paper's
+single-run value beside each. Below the table, each conclusion the paper draws
+from it is marked holds / does not hold, with the numbers that decide it.
+
+The paper's values are copied from its Tables 4-6 (Chahid et al. 2021).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import NamedTuple
+
+COLUMNS = ("episodes", "mape", "mae", "rmse", "total_food", "final_weight", "fcr")
+LABELS = {"episodes": "episodes", "mape": "MAPE %", "mae": "MAE g", "rmse": "RMSE g",
+          "total_food": "food g", "final_weight": "final g", "fcr": "FCR"}
+
+# Paper Tables 4-6 (tanks on land, one run per row): key values, then COLUMNS.
+PAPER = {
+    "paper_table4": {
+        "keys": ("dw", "dt", "reward"),
+        "rows": [
+            ((10, 7, "l2"), (6382, 4.86, 4.54, 5.73, 436.17, 417.19, 1.05)),
+            ((10, 7, "l2_l1"), (7298, 11.67, 22.50, 28.62, 370.51, 359.38, 1.03)),
+            ((10, 7, "l1"), (7740, 5.01, 4.88, 6.13, 445.89, 425.36, 1.05)),
+            ((10, 10, "l2"), (4922, 6.09, 4.94, 6.23, 443.58, 425.09, 1.04)),
+            ((10, 10, "l2_l1"), (6563, 12.87, 23.43, 32.46, 362.91, 350.68, 1.03)),
+            ((10, 10, "l1"), (5779, 6.83, 5.20, 6.42, 434.21, 415.40, 1.05)),
+            ((15, 7, "l2"), (4759, 6.22, 6.30, 8.00, 427.07, 407.66, 1.05)),
+            ((15, 7, "l2_l1"), (5552, 12.09, 22.49, 29.26, 388.30, 381.44, 1.02)),
+            ((15, 7, "l1"), (5132, 6.02, 5.86, 7.57, 427.44, 405.72, 1.05)),
+            ((15, 10, "l2"), (6409, 7.35, 6.11, 7.58, 432.25, 412.92, 1.05)),
+            ((15, 10, "l2_l1"), (4354, 10.50, 15.77, 20.16, 393.55, 380.94, 1.03)),
+            ((15, 10, "l1"), (5002, 7.11, 6.49, 8.64, 423.17, 402.73, 1.05)),
+        ],
+    },
+    "paper_table5": {
+        "keys": ("alpha", "gamma"),
+        "rows": [
+            ((0.1, 0.1), (8001, 11.01, 21.75, 29.10, 373.34, 362.16, 1.03)),
+            ((0.1, 0.5), (7312, 6.08, 7.85, 10.06, 431.82, 418.41, 1.03)),
+            ((0.1, 0.7), (6748, 5.25, 5.37, 6.87, 447.60, 430.65, 1.04)),
+            ((0.1, 1.0), (9171, 4.31, 4.20, 5.32, 449.58, 428.75, 1.05)),
+            ((0.5, 0.1), (7014, 12.84, 20.29, 27.48, 390.46, 374.38, 1.04)),
+            ((0.5, 0.5), (6572, 5.27, 5.55, 7.21, 434.87, 417.58, 1.04)),
+            ((0.5, 0.7), (6455, 5.00, 4.51, 5.71, 448.74, 428.75, 1.05)),
+            ((0.5, 1.0), (5968, 5.65, 4.68, 5.76, 441.60, 419.94, 1.05)),
+        ],
+    },
+    "paper_table6": {
+        "keys": ("t_eps",),
+        "rows": [
+            ((3000,), (26459, 5.56, 5.38, 6.73, 434.61, 415.77, 1.045)),
+            ((6000,), (15294, 5.16, 5.25, 6.73, 431.43, 413.01, 1.045)),
+            ((9000,), (11104, 5.16, 5.74, 7.53, 436.12, 417.80, 1.044)),
+        ],
+    },
+}
+
+
+class Row(NamedTuple):
+    key: tuple  # values of the table's keys
+    ours: dict  # column -> {"mean", "std", "per_seed"}
+    paper: dict | None  # column -> value, or None when the paper has no such row
+
+
+def _key_of(settings: dict, name: str):
+    if name in ("alpha", "gamma", "t_eps"):
+        return round(float(settings["agent"][name]), 6)
+    if name == "dw":
+        return round(float(settings["dw"]), 6)
+    if name == "dt":
+        return int(settings["dt"])
+    return settings[name]
+
+
+def _settings_of(metrics: dict) -> dict:
+    """Settings of one point, with the grid values of the point applied."""
+    s = json.loads(json.dumps(metrics["settings"]))
+    for key, value in (metrics.get("point") or {}).items():
+        group, field = key.split(".", 1)
+        if key == "reward.kind":
+            s["reward"] = value
+        elif group == "agent":
+            s["agent"][field] = value
+        elif key == "reward.lam":
+            s["lam"] = value
+    return s
+
+
+def collect(root: Path) -> list[tuple[dict, dict]]:
+    """(settings, metrics) of every metrics.json below ``root``."""
+    out = []
+    for path in sorted(Path(root).rglob("metrics.json")):
+        metrics = json.loads(path.read_text())
+        out.append((_settings_of(metrics), metrics))
+    return out
+
+
+def build_rows(table: str, found: list[tuple[dict, dict]]) -> list[Row]:
+    spec = PAPER[table]
+    paper = {tuple(_norm(v) for v in k): dict(zip(COLUMNS, vals)) for k, vals in spec["rows"]}
+    rows = []
+    for settings, metrics in found:
+        key = tuple(_norm(_key_of(settings, k)) for k in spec["keys"])
+        rows.append(Row(key, {c: metrics[c] for c in COLUMNS}, paper.get(key)))
+    order = list(paper)
+    rows.sort(key=lambda r: order.index(r.key) if r.key in order else len(order))
+    return rows
+
+
+def _norm(v):
+    return round(float(v), 6) if isinstance(v, (int, float)) else v
+
+
+def _mean(rows: list[Row], column: str, where: Callable[[tuple], bool]) -> tuple[float, float, int]:
+    """Mean over the matching rows' seeds, its standard error, and the number of seeds."""
+    values = [x for r in rows if where(r.key) for x in r.ours[column]["per_seed"]]
+    if not values:
+        return math.nan, math.nan, 0
+    n = len(values)
+    mean = sum(values) / n
+    var = sum((x - mean) ** 2 for x in values) / max(n - 1, 1)
+    return mean, math.sqrt(var / n), n
+
+
+class Conclusion(NamedTuple):
+    text: str  # the paper's claim
+    test: Callable[[list[Row]], tuple[bool, str]]  # -> (holds, numbers that decide it)
+
+
+def _less(rows, column, a, b, label_a, label_b):
+    """Does the mean of ``column`` over rows matching ``a`` lie below that over ``b``?"""
+    ma, sa, _ = _mean(rows, column, a)
+    mb, sb, _ = _mean(rows, column, b)
+    holds = ma < mb
+    gap = abs(ma - mb)
+    noise = 2 * math.hypot(sa, sb)
+    note = "" if gap > noise else " (within 2 standard errors: not resolved)"
+    return holds, f"{LABELS[column]} {label_a} {ma:.2f} +- {sa:.2f} vs {label_b} {mb:.2f} +- {sb:.2f}{note}"
+
+
+def _both(first, second):
+    h1, e1 = first
+    h2, e2 = second
+    return h1 and h2, f"{e1}; {e2}"
+
+
+CONCLUSIONS = {
+    "paper_table4": [
+        Conclusion("L2&L1 tracks worse than L2 and L1 (higher MAPE)", lambda rows: _both(
+            _less(rows, "mape", lambda k: k[2] == "l2", lambda k: k[2] == "l2_l1", "L2", "L2&L1"),
+            _less(rows, "mape", lambda k: k[2] == "l1", lambda k: k[2] == "l2_l1", "L1", "L2&L1"))),
+        Conclusion("the finer grid (dw 10, dt 7) tracks better than the coarsest (dw 15, dt 10)",
+                   lambda rows: _less(rows, "mape", lambda k: k[:2] == (10, 7), lambda k: k[:2] == (15, 10),
+                                      "dw10/dt7", "dw15/dt10")),
+        Conclusion("the finer grid needs more training episodes than the coarsest",
+                   lambda rows: _less(rows, "episodes", lambda k: k[:2] == (15, 10), lambda k: k[:2] == (10, 7),
+                                      "dw15/dt10", "dw10/dt7")),
+        Conclusion("L2 gives the highest FCR", lambda rows: _both(
+            _less(rows, "fcr", lambda k: k[2] == "l2_l1", lambda k: k[2] == "l2", "L2&L1", "L2"),
+            _less(rows, "fcr", lambda k: k[2] == "l1", lambda k: k[2] == "l2", "L1", "L2"))),
+    ],
+    "paper_table5": [
+        Conclusion("lower alpha tracks better (alpha 0.1 vs 0.5, over all gamma)",
+                   lambda rows: _less(rows, "mape", lambda k: k[0] == 0.1, lambda k: k[0] == 0.5,
+                                      "alpha 0.1", "alpha 0.5")),
+        Conclusion("higher gamma tracks better (gamma 1 vs 0.1, over both alpha)",
+                   lambda rows: _less(rows, "mape", lambda k: k[1] == 1.0, lambda k: k[1] == 0.1,
+                                      "gamma 1", "gamma 0.1")),
+        Conclusion("the best row is alpha 0.1 with gamma 1", lambda rows: _best(rows, (0.1, 1.0))),
+        Conclusion("lower alpha with higher gamma needs fewer episodes (alpha 0.1, gamma 1 vs alpha 0.5, gamma 0.1)",
+                   lambda rows: _less(rows, "episodes", lambda k: k == (0.1, 1.0), lambda k: k == (0.5, 0.1),
+                                      "a0.1/g1", "a0.5/g0.1")),
+    ],
+    "paper_table6": [
+        Conclusion("longer exploration (t_eps 9000) needs fewer training episodes than 3000",
+                   lambda rows: _less(rows, "episodes", lambda k: k[0] == 9000, lambda k: k[0] == 3000,
+                                      "t_eps 9000", "t_eps 3000")),
+        Conclusion("longer exploration tracks at least as well (MAPE at 9000 below 3000)",
+                   lambda rows: _less(rows, "mape", lambda k: k[0] == 9000, lambda k: k[0] == 3000,
+                                      "t_eps 9000", "t_eps 3000")),
+    ],
+}
+
+
+def _best(rows: list[Row], key: tuple) -> tuple[bool, str]:
+    means = {r.key: r.ours["mape"]["mean"] for r in rows}
+    if not means:
+        return False, "no rows"
+    best = min(means, key=means.get)
+    return best == key, f"lowest mean MAPE at {best} ({means[best]:.2f} %); {key}: {means.get(key, math.nan):.2f} %"
+
+
+def _fmt(x: float, column: str) -> str:
+    if column == "episodes":
+        return f"{x:.0f}"
+    if column == "fcr":
+        return f"{x:.3f}"
+    return f"{x:.2f}"
+
+
+def render(table: str, rows: list[Row], title: str) -> tuple[str, list[list[str]]]:
+    keys = PAPER[table]["keys"]
+    md = [f"# {title}", "", f"Mean +- std over seeds (n = {_seeds(rows)}); the paper's single run beside.", ""]
+    md.append("| " + " | ".join(keys) + " | " + " | ".join(f"{LABELS[c]}<br>ours / paper" for c in COLUMNS) + " |")
+    md.append("|" + "---|" * (len(keys) + len(COLUMNS)))
+    table_rows = []
+    for r in rows:
+        ours = [f"{_fmt(r.ours[c]['mean'], c)} +- {_fmt(r.ours[c]['std'], c)}" for c in COLUMNS]
+        paper = [_fmt(r.paper[c], c) if r.paper else "-" for c in COLUMNS]
+        md.append("| " + " | ".join(str(k) for k in r.key) + " | "
+                  + " | ".join(f"{o} / {p}" for o, p in zip(ours, paper)) + " |")
+        table_rows.append([str(k) for k in r.key]
+                          + [f"{r.ours[c]['mean']:.6g}" for c in COLUMNS]
+                          + [f"{r.ours[c]['std']:.6g}" for c in COLUMNS]
+                          + [f"{r.paper[c]}" if r.paper else "" for c in COLUMNS])
+    md += ["", "## The paper's conclusions", ""]
+    for conclusion in CONCLUSIONS[table]:
+        holds, evidence = conclusion.test(rows)
+        md.append(f"- **{'holds' if holds else 'does not hold'}**: {conclusion.text}. {evidence}.")
+    header = (list(keys) + [f"{c}_mean" for c in COLUMNS] + [f"{c}_std" for c in COLUMNS]
+              + [f"{c}_paper" for c in COLUMNS])
+    return "\n".join(md) + "\n", [header] + table_rows
+
+
+def _seeds(rows: list[Row]) -> str:
+    counts = sorted({len(r.ours["mape"]["per_seed"]) for r in rows})
+    return ", ".join(map(str, counts)) or "0"
+
+
+def detect_table(found: list[tuple[dict, dict]]) -> str:
+    names = {s.get("experiment") for s, _ in found}
+    names.discard(None)
+    if len(names) != 1 or next(iter(names)) not in PAPER:
+        raise ValueError(f"cannot tell which paper table these runs reproduce (experiments: {sorted(map(str, names))}); "
+                         f"pass --table, one of {sorted(PAPER)}")
+    return next(iter(names))
+
+
+def write_report(root: Path, table: str | None = None) -> Path:
+    """Write report.md and report.csv into ``root``; return the markdown path."""
+    root = Path(root)
+    found = collect(root)
+    if not found:
+        raise ValueError(f"no metrics.json below {str(root)!r}")
+    table = table or detect_table(found)
+    if table not in PAPER:
+        raise ValueError(f"unknown table {table!r}; allowed: {sorted(PAPER)}")
+    rows = build_rows(table, found)
+    md, csv_rows = render(table, rows, f"{table} ({root})")
+    (root / "report.md").write_text(md)
+    with (root / "report.csv").open("w", newline="") as handle:
+        csv.writer(handle).writerows(csv_rows)
+    return root / "report.md"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="aquajax-report", description=__doc__.splitlines()[0])
+    parser.add_argument("root", type=Path, help="directory holding the runs of one experiment")
+    parser.add_argument("--table", choices=sorted(PAPER), help="paper table (default: from the runs)")
+    args = parser.parse_args(argv)
+    try:
+        path = write_report(args.root, args.table)
+    except ValueError as err:
+        raise SystemExit(f"aquajax-report: error: {err}") from None
+    print(path.read_text())
+    print(f"[aquajax] wrote {path} and {path.with_suffix('.csv')}")
+
+
+if __name__ == "__main__":
+    main()
