@@ -34,11 +34,12 @@ def row_max(q: Array) -> Array:
 
 def row_argmax(q: Array, axis: int = -1) -> Array:
     """argmax over ``axis`` (first index among ties), unrolled like :func:`row_max`."""
-    q = jnp.moveaxis(q, axis, 0) if axis not in (0, -q.ndim) else q
-    best, arg = q[0], jnp.zeros(q.shape[1:], jnp.int32)
-    for i in range(1, q.shape[0]):
-        better = q[i] > best
-        best = jnp.where(better, q[i], best)
+    axis = axis % q.ndim
+    take = lambda i: jax.lax.index_in_dim(q, i, axis, keepdims=False)  # noqa: E731
+    best, arg = take(0), jnp.zeros(q.shape[:axis] + q.shape[axis + 1:], jnp.int32)
+    for i in range(1, q.shape[axis]):
+        better = take(i) > best
+        best = jnp.where(better, take(i), best)
         arg = jnp.where(better, jnp.int32(i), arg)
     return arg
 
