@@ -28,6 +28,7 @@ GRID_KEYS = {
     "agent.t_eps": ("agent", "t_eps"),
     "agent.q_init": ("agent", "q_init"),
     "agent.q_init_max_feed": ("agent", "q_init_max_feed"),
+    "train.stop_patience": ("agent", "stop_patience"),
     "reward.lam": ("env", "lam"),
     "reward.kind": ("env", "reward_weights"),  # values are reward names: l2, l2_l1, l1
     "system.step_days": ("env", "step_days"),
@@ -134,6 +135,8 @@ def resolve(cfg: Any) -> Setup:
     max_steps = trainc.get("max_steps")
     max_steps = horizon if max_steps is None else _number("train", "max_steps", max_steps, integer=True)
     patience = _number("train", "stop_patience", trainc.get("stop_patience", 1), integer=True)
+    if patience < 0:
+        raise ValueError(f"train.stop_patience={patience} must be >= 0")
     per_state = trainc.get("stop_patience_per_state")
     if per_state is not None:
         patience = math.ceil(_number("train", "stop_patience_per_state", per_state) * grid.n_states)
@@ -142,14 +145,16 @@ def resolve(cfg: Any) -> Setup:
         n_envs=_number("train", "envs_per_run", trainc.get("envs_per_run", 1), integer=True),
         episodes=_number("train", "episodes", trainc["episodes"], integer=True),
         chunk=_number("train", "chunk", trainc.get("chunk", 250), integer=True),
-        episode_end=episode_end, max_steps=max_steps, stop_patience=patience,
+        episode_end=episode_end, max_steps=max_steps,
     )
     static = static._replace(chunk=min(static.chunk, static.episodes))
     train.check_static(static)
 
-    agent = train.AgentParams(**{
-        k: jnp.float32(_number("agent", k, agentc[k])) for k in train.AgentParams._fields
-    })
+    agent = train.AgentParams(
+        **{k: jnp.float32(_number("agent", k, agentc[k])) for k in train.AgentParams._fields
+           if k != "stop_patience"},
+        stop_patience=jnp.float32(patience),
+    )
     train.check_agent(agent)
 
     grid_cfg = {str(k): v for k, v in (cfg.get("grid") or {}).items()}
@@ -220,7 +225,7 @@ def describe(setup: Setup) -> dict[str, Any]:
         "n_actions": s.env.n_actions, "horizon_steps": s.env.horizon,
         "n_states": s.grid.n_states, "n_wbins": s.grid.n_wbins, "n_tbins": s.grid.n_tbins,
         "dw": s.grid.dw, "dt": s.grid.dt, "envs_per_run": s.n_envs, "episodes": s.episodes,
-        "episode_end": s.episode_end, "max_steps": s.max_steps, "stop_patience": s.stop_patience,
+        "episode_end": s.episode_end, "max_steps": s.max_steps,
         "seeds": setup.seeds, "seed": setup.seed, "reference": setup.reference.name,
         "agent": {k: float(v) for k, v in setup.params.agent._asdict().items()},
         "lam": float(setup.params.env.lam), "step_days": float(setup.params.env.step_days),

@@ -63,6 +63,7 @@ def run(static: TrainStatic, params: TrainParams, draws=None, seed: int = 0) -> 
     lam, days = float(e.lam), float(e.step_days) / cfg.substeps
     c = [float(x) for x in np.asarray(e.reward_weights)]
     alpha, gamma, eps0, t_eps = (float(x) for x in (a.alpha, a.gamma, a.eps0, a.t_eps))
+    patience = int(a.stop_patience)
     n_a, n_s = cfg.n_actions, grid.n_states
     row = [float(a.q_init) + (float(a.q_init_max_feed) if i // cfg.n_temp == cfg.n_feed - 1 else 0.0) for i in range(n_a)]
     q = row * n_s
@@ -129,6 +130,6 @@ def run(static: TrainStatic, params: TrainParams, draws=None, seed: int = 0) -> 
         policy = new_policy
         changes.append(n_changed)
         unchanged = unchanged + 1 if n_changed == 0 else 0
-        if static.stop_patience > 0 and unchanged >= static.stop_patience:
+        if patience > 0 and unchanged >= patience:
             break
     return LoopResult(q=np.asarray(q), episodes=episodes, policy_changes=changes, steps=steps)

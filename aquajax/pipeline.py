@@ -43,8 +43,8 @@ def run(setup: config.Setup, progress: bool = True) -> tuple[list[PointResult], 
         jax.vmap(evaluate.evaluate, in_axes=(0, 0, None, None)), static_argnums=(2, 3)
     )(q, params.env, static.env, static.grid)
     episodes = np.asarray(state.episode)
-    converged = np.asarray(state.unchanged) >= max(static.stop_patience, 1)
-    converged &= static.stop_patience > 0
+    patience = np.asarray(params.agent.stop_patience)
+    converged = (patience > 0) & (np.asarray(state.unchanged) >= patience)
     q = np.asarray(q)
     out, n = [], setup.seeds
     for i, point in enumerate(points):

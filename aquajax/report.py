@@ -122,7 +122,9 @@ def build_rows(table: str, found: list[tuple[dict, dict]]) -> list[Row]:
 
 
 def _norm(v):
-    return round(float(v), 6) if isinstance(v, (int, float)) else v
+    if not isinstance(v, (int, float)):
+        return v
+    return int(v) if float(v).is_integer() else round(float(v), 6)
 
 
 def _mean(rows: list[Row], column: str, where: Callable[[tuple], bool]) -> tuple[float, float, int]:
@@ -136,26 +138,33 @@ def _mean(rows: list[Row], column: str, where: Callable[[tuple], bool]) -> tuple
     return mean, math.sqrt(var / n), n
 
 
+HOLDS, FAILS, UNRESOLVED = "holds", "does not hold", "not resolved"
+
+
 class Conclusion(NamedTuple):
     text: str  # the paper's claim
-    test: Callable[[list[Row]], tuple[bool, str]]  # -> (holds, numbers that decide it)
+    test: Callable[[list[Row]], tuple[str, str]]  # -> (verdict, numbers that decide it)
 
 
 def _less(rows, column, a, b, label_a, label_b):
-    """Does the mean of ``column`` over rows matching ``a`` lie below that over ``b``?"""
+    """Verdict on "mean ``column`` over rows matching ``a`` < over rows matching ``b``".
+
+    Differences within two standard errors of the difference (over seeds) are
+    "not resolved" rather than a verdict either way.
+    """
     ma, sa, _ = _mean(rows, column, a)
     mb, sb, _ = _mean(rows, column, b)
-    holds = ma < mb
-    gap = abs(ma - mb)
-    noise = 2 * math.hypot(sa, sb)
-    note = "" if gap > noise else " (within 2 standard errors: not resolved)"
-    return holds, f"{LABELS[column]} {label_a} {ma:.2f} +- {sa:.2f} vs {label_b} {mb:.2f} +- {sb:.2f}{note}"
+    if not abs(ma - mb) > 2 * math.hypot(sa, sb):
+        verdict = UNRESOLVED
+    else:
+        verdict = HOLDS if ma < mb else FAILS
+    return verdict, f"{LABELS[column]} {label_a} {ma:.2f} +- {sa:.2f} (s.e.) vs {label_b} {mb:.2f} +- {sb:.2f}"
 
 
 def _both(first, second):
-    h1, e1 = first
-    h2, e2 = second
-    return h1 and h2, f"{e1}; {e2}"
+    verdicts = {first[0], second[0]}
+    verdict = FAILS if FAILS in verdicts else UNRESOLVED if UNRESOLVED in verdicts else HOLDS
+    return verdict, f"{first[1]}; {second[1]}"
 
 
 CONCLUSIONS = {
@@ -196,12 +205,13 @@ CONCLUSIONS = {
 }
 
 
-def _best(rows: list[Row], key: tuple) -> tuple[bool, str]:
+def _best(rows: list[Row], key: tuple) -> tuple[str, str]:
     means = {r.key: r.ours["mape"]["mean"] for r in rows}
     if not means:
-        return False, "no rows"
+        return FAILS, "no rows"
     best = min(means, key=means.get)
-    return best == key, f"lowest mean MAPE at {best} ({means[best]:.2f} %); {key}: {means.get(key, math.nan):.2f} %"
+    return (HOLDS if best == key else FAILS,
+            f"lowest mean MAPE at {best} ({means[best]:.2f} %); {key}: {means.get(key, math.nan):.2f} %")
 
 
 def _fmt(x: float, column: str) -> str:
@@ -229,8 +239,8 @@ def render(table: str, rows: list[Row], title: str) -> tuple[str, list[list[str]
                           + [f"{r.paper[c]}" if r.paper else "" for c in COLUMNS])
     md += ["", "## The paper's conclusions", ""]
     for conclusion in CONCLUSIONS[table]:
-        holds, evidence = conclusion.test(rows)
-        md.append(f"- **{'holds' if holds else 'does not hold'}**: {conclusion.text}. {evidence}.")
+        verdict, evidence = conclusion.test(rows)
+        md.append(f"- **{verdict}**: {conclusion.text}. {evidence}.")
     header = (list(keys) + [f"{c}_mean" for c in COLUMNS] + [f"{c}_std" for c in COLUMNS]
               + [f"{c}_paper" for c in COLUMNS])
     return "\n".join(md) + "\n", [header] + table_rows

@@ -70,7 +70,6 @@ class TrainStatic(NamedTuple):
     chunk: int = 500  # episodes per jitted chunk
     episode_end: str = "fixed"  # "fixed" culture period or the authors' "last_bins"
     max_steps: int = 335  # steps per episode (the horizon for "fixed"; the cap for "last_bins")
-    stop_patience: int = 1  # unchanged-policy episodes that stop a run; 0 disables
     record_policy_changes: bool = True  # keep the per-episode policy change count
 
 
@@ -83,6 +82,7 @@ class AgentParams(NamedTuple):
     t_eps: Array  # exploration decay, episodes
     q_init: Array  # initial value of every table entry
     q_init_max_feed: Array  # added to the initial value of the largest-feeding actions
+    stop_patience: Array  # unchanged-policy episodes that stop a run (whole number; 0 disables)
 
 
 class TrainParams(NamedTuple):
@@ -124,8 +124,6 @@ def check_static(static: TrainStatic) -> None:
         value = getattr(static, name)
         if not (isinstance(value, int) and value >= 1):
             raise ValueError(f"train.{name}={value!r} must be an integer >= 1")
-    if static.stop_patience < 0:
-        raise ValueError(f"train.stop_patience={static.stop_patience} must be >= 0")
     if static.episode_end == "fixed" and static.max_steps != static.env.horizon:
         raise ValueError(
             f"max_steps={static.max_steps} must equal the culture period "
@@ -147,8 +145,10 @@ def check_agent(agent: AgentParams) -> None:
         "t_eps": lambda x: x > 0,
         "q_init": np.isfinite,
         "q_init_max_feed": np.isfinite,
+        "stop_patience": lambda x: x >= 0 and float(x).is_integer(),
     }
-    allowed = {"alpha": "(0, 1]", "gamma": "[0, 1]", "eps0": "[0, 1]", "t_eps": "> 0"}
+    allowed = {"alpha": "(0, 1]", "gamma": "[0, 1]", "eps0": "[0, 1]", "t_eps": "> 0",
+               "stop_patience": "a whole number >= 0"}
     for name, ok in checks.items():
         values = np.atleast_1d(np.asarray(getattr(agent, name), float))
         for value in values:
@@ -276,7 +276,7 @@ def make_train(static: TrainStatic):
         changes = jnp.sum(policy != state.policy, axis=0).astype(jnp.int32)
         unchanged = jnp.where(changes == 0, state.unchanged + 1, 0)
         episode_count = state.episode + learning.astype(jnp.int32)
-        patience_met = (static.stop_patience > 0) & (unchanged >= static.stop_patience)
+        patience_met = (a.stop_patience > 0) & (unchanged >= a.stop_patience)
         stopped = state.stopped | patience_met | (episode_count >= static.episodes)
         new_state = TrainState(
             q=end.q,

@@ -38,7 +38,7 @@ def test_mdp_presets(system):
     assert literal.static.env.reward_timing == "current"
     assert float(literal.params.agent.gamma) == pytest.approx(0.8)
     assert float(literal.params.env.lam) == pytest.approx(0.5)
-    assert literal.static.stop_patience == 1 and literal.mdp == "literal"
+    assert float(literal.params.agent.stop_patience) == 1 and literal.mdp == "literal"
     tracking = config.resolve(_compose([f"system={system}"]))  # the default
     assert tracking.mdp == "tracking" and tracking.static.env.reward_timing == "next"
     code = config.resolve(_compose([f"system={system}", "mdp=authors_code"]))
@@ -47,7 +47,7 @@ def test_mdp_presets(system):
     assert code.static.episode_end == "last_bins" and code.static.env.reward_timing == "previous"
     assert code.static.grid.dt == 10
     factor = 0.7 if system == "cage" else 1.2
-    assert code.static.stop_patience == int(np.ceil(factor * code.static.grid.n_states))
+    assert float(code.params.agent.stop_patience) == np.ceil(factor * code.static.grid.n_states)
     assert float(code.params.agent.t_eps) == (500.0 if system == "cage" else 200.0)
     if system == "tank":
         temps = np.asarray(code.params.env.temperatures)
@@ -98,6 +98,8 @@ def test_grid_batches_points_and_seeds():
         ("system.n_feed=1", "needs >= 2 levels"),
         ("system.feed_max=1.5", "0 < low < high <= 1"),
         ("train.episodes=0", "train.episodes=0"),
+        ("train.stop_patience=-2", "train.stop_patience=-2"),
+        ("+grid={train.stop_patience: [10, 2.5]}", "agent.stop_patience=2.5"),
         ("train.episode_end=never", "unknown episode_end"),
         ("+grid={agent.gamma: [0.5, 1.5]}", "agent.gamma=1.5"),
         ("+grid={discretise.dw: [10, 15]}", "not a numeric hyperparameter"),

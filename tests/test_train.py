@@ -19,9 +19,9 @@ def _setup(system="cage", reward="l2", timing="current", episode_end="fixed", ep
     grid = discretise.make(dw, 7, SHORT.w0, 60.0, SHORT.n_steps)
     static = train.TrainStatic(
         cfg, grid, n_envs=n_envs, episodes=episodes, chunk=chunk, episode_end=episode_end,
-        max_steps=max_steps or SHORT.n_steps, stop_patience=patience,
+        max_steps=max_steps or SHORT.n_steps,
     )
-    agent = train.AgentParams(*[jnp.float32(x) for x in (0.3, gamma, 0.9, 20.0, 0.0, q_max)])
+    agent = train.AgentParams(*[jnp.float32(x) for x in (0.3, gamma, 0.9, 20.0, 0.0, q_max, patience)])
     return static, train.TrainParams(ep, agent)
 
 
@@ -83,7 +83,7 @@ def test_one_run_one_env_equals_plain_loop(kwargs):
     np.testing.assert_array_equal(changes[: oracle.episodes], oracle.policy_changes)
     assert np.all(changes[oracle.episodes:] == -1)
     assert np.count_nonzero(oracle.q) > 10  # the comparison is not between empty tables
-    if static.stop_patience:
+    if float(params.agent.stop_patience):
         assert oracle.episodes < static.episodes  # the stopping rule fired, identically
 
 
@@ -165,7 +165,6 @@ def test_fit_stops_early_and_reports_episodes():
         (dict(episode_end="forever"), "unknown episode_end"),
         (dict(n_envs=0), "n_envs=0"),
         (dict(max_steps=10), "max_steps=10 must equal"),
-        (dict(stop_patience=-1), "stop_patience=-1"),
     ],
 )
 def test_bad_static(change, match):
@@ -180,3 +179,16 @@ def test_bad_agent():
         train.check_agent(params.agent._replace(alpha=1.5))
     with pytest.raises(ValueError, match="agent.t_eps=0.0"):
         train.check_agent(params.agent._replace(t_eps=0.0))
+    with pytest.raises(ValueError, match="agent.stop_patience=1.5"):
+        train.check_agent(params.agent._replace(stop_patience=1.5))
+
+
+def test_patience_is_a_leaf_per_run():
+    """Runs with different patience train in one call and stop at different episodes."""
+    static, params = _setup(episodes=300, chunk=50)
+    batch = _batch(params, 3)
+    batch = batch._replace(agent=batch.agent._replace(stop_patience=jnp.array([2.0, 6.0, 0.0])))
+    keys = jnp.stack([jax.random.PRNGKey(4)] * 3)
+    state, _ = jax.jit(train.make_train(static)[2])(keys, batch)
+    episodes = np.asarray(state.episode)
+    assert episodes[0] < episodes[1] < episodes[2] == 300

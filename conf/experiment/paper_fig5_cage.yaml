@@ -1,0 +1,12 @@
+# @package _global_
+# Paper Fig. 5 (floating cages at 29.7 C): policy improvement and feeding strategy.
+#   aquajax-train +experiment=paper_fig5_cage [mdp=...]
+defaults:
+  - override /system: cage
+experiment: paper_fig5_cage
+train:
+  episodes: 15000          # Table 3: 15000 episodes for cages
+  seeds: 10
+hydra:
+  run:
+    dir: results/${experiment}/${mdp_name}
