@@ -28,15 +28,13 @@ LOOP_EPISODES = 20
 
 
 def _setup(system: str, dw: float, dt: int, envs: int, chunk: int):
-    from hydra import compose, initialize_config_dir
+    from aquajax import config
 
-    from aquajax import cli, config
-
-    overrides = [f"system={system}", f"discretise.dw={dw}", f"discretise.dt={dt}",
-                 f"train.envs_per_run={envs}", f"train.chunk={chunk}", "train.episodes=100000",
-                 "train.stop_patience=0"]
-    with initialize_config_dir(config_dir=str(cli.conf_dir()), version_base="1.3"):
-        return config.resolve(compose(config_name="config", overrides=overrides))
+    return config.resolve(config.compose([
+        f"system={system}", f"discretise.dw={dw}", f"discretise.dt={dt}",
+        f"train.envs_per_run={envs}", f"train.chunk={chunk}", "train.episodes=100000",
+        "train.stop_patience=0",
+    ]))
 
 
 def run_case(name: str) -> dict:

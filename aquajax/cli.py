@@ -16,17 +16,10 @@ import sys
 from pathlib import Path
 
 import hydra
+import matplotlib
 from omegaconf import DictConfig
 
 from aquajax import config, io, pipeline, plots
-
-
-def conf_dir() -> Path:
-    """The project's ``conf/`` directory (next to the package in an editable install)."""
-    path = Path(__file__).resolve().parent.parent / "conf"
-    if not (path / "config.yaml").is_file():
-        raise RuntimeError(f"aquajax configuration not found at {path}; install with 'pip install -e .'")
-    return path
 
 
 def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: Path, figures=True):
@@ -67,6 +60,7 @@ def train_from_config(cfg: DictConfig, outdir: Path) -> list[dict]:
 
 
 def _app(cfg: DictConfig) -> None:
+    matplotlib.use("Agg")  # files only, whatever the session's display
     logging.getLogger("jax._src.xla_bridge").setLevel(logging.WARNING)  # no "no TPU" notice
     outdir = Path(hydra.core.hydra_config.HydraConfig.get().runtime.output_dir)
     try:
@@ -84,7 +78,7 @@ def _remove_bookkeeping_only(outdir: Path) -> None:
 
 
 def main() -> None:
-    hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="config")(_app)()
+    hydra.main(version_base="1.3", config_path=str(config.conf_dir()), config_name="config")(_app)()
 
 
 if __name__ == "__main__":

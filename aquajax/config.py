@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import jax
@@ -45,6 +46,23 @@ class Setup(NamedTuple):
     grid: dict[str, list[float]]  # GRID_KEYS name -> values (cartesian product)
     seeds: int
     seed: int
+
+
+def conf_dir() -> Path:
+    """The project's ``conf/`` directory (next to the package in an editable install)."""
+    path = Path(__file__).resolve().parent.parent / "conf"
+    if not (path / "config.yaml").is_file():
+        raise RuntimeError(f"aquajax configuration not found at {path}; install with 'pip install -e .'")
+    return path
+
+
+def compose(overrides: Sequence[str] = ()) -> Any:
+    """The configuration ``aquajax-train`` would use with these overrides (a DictConfig)."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        return hydra_compose(config_name="config", overrides=list(overrides))
 
 
 def _to_dict(cfg: Any) -> dict:

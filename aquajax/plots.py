@@ -4,13 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from aquajax.pipeline import PointResult  # noqa: E402
+from aquajax.pipeline import PointResult
 
 
 def growth_figure(result: PointResult, days: np.ndarray, seed: int, title: str = "") -> plt.Figure:

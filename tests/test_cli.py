@@ -6,17 +6,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_dir
+from aquajax import config
 
-from aquajax import cli, config
-
-CONF = str(cli.conf_dir())
 TINY = ["train.episodes=20", "train.seeds=2", "train.chunk=10", "output.progress=false"]
 
 
 def _compose(overrides):
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        return compose(config_name="config", overrides=overrides)
+    return config.compose(overrides)
 
 
 @pytest.mark.parametrize("system", ["cage", "tank"])

@@ -1,0 +1,27 @@
+"""Execute every notebook (jupytext .py files) on a tiny setting."""
+
+import os
+from pathlib import Path
+
+import jupytext
+import pytest
+from nbclient import NotebookClient
+
+NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.py"))
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebook_runs(path, tmp_path, monkeypatch):
+    monkeypatch.setenv("AQUAJAX_NB_EPISODES", "20")
+    monkeypatch.setenv("AQUAJAX_NB_SEEDS", "2")
+    notebook = jupytext.read(path)
+    NotebookClient(notebook, timeout=600, kernel_name="python3",
+                   resources={"metadata": {"path": str(path.parent)}}).execute()
+    outputs = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.get("outputs", [])]
+    assert not [o for o in outputs if o.get("output_type") == "error"]
+    assert any(o.get("output_type") == "display_data" for o in outputs)  # figures were drawn
+
+
+def test_there_are_notebooks():
+    assert {p.stem for p in NOTEBOOKS} >= {"01_growth_model", "02_cage_and_tank", "03_sensitivity_tables"}
+    assert os.path.isdir(NOTEBOOKS[0].parent)
