@@ -163,7 +163,7 @@ def resolve(cfg: Any) -> Setup:
         n_envs=_number("train", "envs_per_run", trainc.get("envs_per_run", 1), integer=True),
         episodes=_number("train", "episodes", trainc["episodes"], integer=True),
         chunk=_number("train", "chunk", trainc.get("chunk", 250), integer=True),
-        episode_end=episode_end, max_steps=max_steps,
+        episode_end=episode_end, max_steps=max_steps, stop_on=trainc.get("stop_on", "table"),
     )
     static = static._replace(chunk=min(static.chunk, static.episodes))
     train.check_static(static)
@@ -243,7 +243,7 @@ def describe(setup: Setup) -> dict[str, Any]:
         "n_actions": s.env.n_actions, "horizon_steps": s.env.horizon,
         "n_states": s.grid.n_states, "n_wbins": s.grid.n_wbins, "n_tbins": s.grid.n_tbins,
         "dw": s.grid.dw, "dt": s.grid.dt, "envs_per_run": s.n_envs, "episodes": s.episodes,
-        "episode_end": s.episode_end, "max_steps": s.max_steps,
+        "episode_end": s.episode_end, "max_steps": s.max_steps, "stop_on": s.stop_on,
         "seeds": setup.seeds, "seed": setup.seed, "reference": setup.reference.name,
         "agent": {k: float(v) for k, v in setup.params.agent._asdict().items()},
         "lam": float(setup.params.env.lam), "step_days": float(setup.params.env.step_days),

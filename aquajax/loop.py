@@ -84,7 +84,20 @@ def run(static: TrainStatic, params: TrainParams, draws=None, seed: int = 0) -> 
     def error_of(w, t):
         return (w - at(w_ref, t)) / at(w_ref, t)
 
-    policy = [argmax(s) for s in range(n_s)]
+    def compared_policy():
+        if static.stop_on == "table":
+            return [argmax(s) for s in range(n_s)]
+        plan, w = [], float(e.w0)
+        for t in range(cfg.horizon):
+            act = argmax(state(w, t))
+            f = feeds[act // cfg.n_temp]
+            T = temps[act % cfg.n_temp] if cfg.system == "tank" else at(T_f, t)
+            for _ in range(cfg.substeps):
+                w = _growth_step(w, f, T, at(DO_f, t), at(UIA_f, t), g, days)
+            plan.append(act)
+        return plan
+
+    policy = compared_policy()
     changes, unchanged, episodes, steps = [], 0, 0, 0
     while episodes < static.episodes:
         p = 1.0 - eps0 * math.exp(-episodes / t_eps)
@@ -125,7 +138,7 @@ def run(static: TrainStatic, params: TrainParams, draws=None, seed: int = 0) -> 
             if over:
                 break
         episodes += 1
-        new_policy = [argmax(s) for s in range(n_s)]
+        new_policy = compared_policy()
         n_changed = sum(x != y for x, y in zip(new_policy, policy))
         policy = new_policy
         changes.append(n_changed)

@@ -58,6 +58,10 @@ from aquajax.discretise import Discretiser
 Array = jax.Array
 
 EPISODE_ENDS = ("fixed", "last_bins")
+# What the stopping rule compares between consecutive episodes:
+#   table: the greedy action of every state (Algorithm 1 read literally)
+#   plan : the greedy feeding plan, i.e. the actions of a greedy rollout over the culture period
+STOP_ON = ("table", "plan")
 
 
 class TrainStatic(NamedTuple):
@@ -71,6 +75,7 @@ class TrainStatic(NamedTuple):
     episode_end: str = "fixed"  # "fixed" culture period or the authors' "last_bins"
     max_steps: int = 335  # steps per episode (the horizon for "fixed"; the cap for "last_bins")
     record_policy_changes: bool = True  # keep the per-episode policy change count
+    stop_on: str = "table"  # what the stopping rule compares: STOP_ON
 
 
 class AgentParams(NamedTuple):
@@ -94,7 +99,7 @@ class TrainState(NamedTuple):
     """Training state of a batch of R runs, carried between chunks."""
 
     q: Array  # (S * A * R,), flat Q-tables, entry (r, s, a) at (s * A + a) * R + r
-    policy: Array  # (S, R), int32, greedy policy after the last episode
+    policy: Array  # int32, what the stopping rule compares: (S, R) greedy actions, or (H, R) plan
     unchanged: Array  # (R,), int32, consecutive episodes without a policy change
     episode: Array  # (R,), int32, episodes trained
     stopped: Array  # (R,), bool, stopping rule met or episode budget spent
@@ -102,7 +107,7 @@ class TrainState(NamedTuple):
 
 
 class EpisodeLog(NamedTuple):
-    policy_changes: Array  # (R,), int32, states whose greedy action changed (-1 once stopped)
+    policy_changes: Array  # (R,), int32, states (or plan days) whose greedy action changed (-1 once stopped)
     final_weight: Array  # (R,), g, mean final weight of each run's envs
 
 
@@ -116,6 +121,8 @@ class _StepCarry(NamedTuple):
 def check_static(static: TrainStatic) -> None:
     """Raise ValueError (one line) on unusable static settings, before compiling."""
     env.check_config(static.env)
+    if static.stop_on not in STOP_ON:
+        raise ValueError(f"unknown train.stop_on {static.stop_on!r}; allowed: {list(STOP_ON)}")
     if static.episode_end not in EPISODE_ENDS:
         raise ValueError(
             f"unknown episode_end {static.episode_end!r}; allowed: {list(EPISODE_ENDS)}"
@@ -199,7 +206,7 @@ def make_train(static: TrainStatic):
         n_runs = q.shape[-1]
         return TrainState(
             q=q.reshape(-1),
-            policy=policies(q),
+            policy=compared_policy(q.reshape(-1), params),
             unchanged=jnp.zeros((n_runs,), jnp.int32),
             episode=jnp.zeros((n_runs,), jnp.int32),
             stopped=jnp.zeros((n_runs,), bool),
@@ -209,6 +216,29 @@ def make_train(static: TrainStatic):
     def policies(q: Array) -> Array:
         """Greedy policy of every run from (S, A, R) tables -> (S, R)."""
         return qlearning.row_argmax(q, axis=1)
+
+    def greedy_plan(q: Array, params: TrainParams) -> Array:
+        """Actions (H, R) of each run's greedy rollout over the culture period."""
+        n_runs = params.env.w0.shape[0]
+        runs = jnp.arange(n_runs)
+        one_env = jax.vmap(lambda s, a, p: env.step(None, s, a, p, cfg))
+
+        def day(w: Array, t: Array):
+            s = discretise.state_index(w, t, grid)
+            action = qlearning.row_argmax(rows(q, s[None], runs)[0])
+            env_state = env.EnvState(w=w, t=jnp.full(w.shape, t, jnp.int32), feed=jnp.zeros_like(w))
+            _, nxt, _, _, _ = one_env(env_state, action, params.env)
+            return nxt.w, action
+
+        w0 = params.env.w0.astype(jnp.float32)
+        _, plan = jax.lax.scan(day, w0, jnp.arange(cfg.horizon, dtype=jnp.int32))
+        return plan
+
+    def compared_policy(q: Array, params: TrainParams) -> Array:
+        """What the stopping rule compares, from the flat tables."""
+        if static.stop_on == "plan":
+            return greedy_plan(q, params)
+        return policies(q.reshape(n_states, n_actions, -1))
 
     def rows(q: Array, s: Array, runs: Array) -> Array:
         """Q-values of states ``s`` (E, R) -> (E, R, A)."""
@@ -272,7 +302,7 @@ def make_train(static: TrainStatic):
         steps = jnp.arange(static.max_steps, dtype=jnp.int32)
         end, _ = jax.lax.scan(day, start, (steps, jnp.transpose(draws, (1, 2, 0))))
 
-        policy = policies(end.q.reshape(n_states, n_actions, n_runs))
+        policy = compared_policy(end.q, params)
         changes = jnp.sum(policy != state.policy, axis=0).astype(jnp.int32)
         unchanged = jnp.where(changes == 0, state.unchanged + 1, 0)
         episode_count = state.episode + learning.astype(jnp.int32)

@@ -38,7 +38,8 @@ train:
   episode_end: fixed       # fixed culture period, or last_bins (authors' code: last time and weight bin)
   max_steps: null          # steps per episode; null = the culture period (required to exceed it for last_bins)
   stop_patience: 1         # stop a run after this many consecutive episodes with an unchanged greedy policy (Algorithm 1: 1; 0 = never)
-  stop_patience_per_state: null  # if set, patience = ceil(value * number of states) (authors' code: 0.7 cages, 1.2 tanks)
+  stop_patience_per_state: null
+  stop_on: table           # what must stay unchanged: the greedy action of every state (table) or the greedy feeding plan over the culture period (plan)  # if set, patience = ceil(value * number of states) (authors' code: 0.7 cages, 1.2 tanks)
 
 # Numeric hyperparameter grid trained in the same compiled call as the seeds, e.g.
 #   grid: {agent.alpha: [0.1, 0.5], agent.gamma: [0.5, 1.0]}

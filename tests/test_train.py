@@ -11,7 +11,8 @@ SHORT = reference.thailand(1, 57)  # 56 steps: fast, and long enough to cross ti
 
 
 def _setup(system="cage", reward="l2", timing="current", episode_end="fixed", episodes=40,
-           n_envs=1, patience=0, max_steps=None, chunk=10, gamma=0.8, lam=0.5, q_max=0.0, dw=10.0):
+           n_envs=1, patience=0, max_steps=None, chunk=10, gamma=0.8, lam=0.5, q_max=0.0, dw=10.0,
+           stop_on="table"):
     n_temp = 3 if system == "tank" else 1
     cfg = env.EnvConfig(system, 4, n_temp, SHORT.n_steps, reward_timing=timing)
     temps = env.temperature_grid(3, 29.6, 30.7, P) if system == "tank" else None
@@ -19,7 +20,7 @@ def _setup(system="cage", reward="l2", timing="current", episode_end="fixed", ep
     grid = discretise.make(dw, 7, SHORT.w0, 60.0, SHORT.n_steps)
     static = train.TrainStatic(
         cfg, grid, n_envs=n_envs, episodes=episodes, chunk=chunk, episode_end=episode_end,
-        max_steps=max_steps or SHORT.n_steps,
+        max_steps=max_steps or SHORT.n_steps, stop_on=stop_on,
     )
     agent = train.AgentParams(*[jnp.float32(x) for x in (0.3, gamma, 0.9, 20.0, 0.0, q_max, patience)])
     return static, train.TrainParams(ep, agent)
@@ -73,6 +74,7 @@ def _trainer_vs_loop(static, params):
         dict(system="tank", reward="l2_l1", q_max=1.0),
         dict(episode_end="last_bins", max_steps=80, dw=5.0, timing="previous"),
         dict(patience=2, episodes=200, chunk=25),
+        dict(patience=3, episodes=200, chunk=25, stop_on="plan", timing="next", gamma=1.0),
     ],
 )
 def test_one_run_one_env_equals_plain_loop(kwargs):
@@ -163,6 +165,7 @@ def test_fit_stops_early_and_reports_episodes():
     "change, match",
     [
         (dict(episode_end="forever"), "unknown episode_end"),
+        (dict(stop_on="weights"), "unknown train.stop_on 'weights'"),
         (dict(n_envs=0), "n_envs=0"),
         (dict(max_steps=10), "max_steps=10 must equal"),
     ],
