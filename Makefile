@@ -6,6 +6,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.aquajax-installed
 ARGS   ?=
+MDPS   ?= tracking literal authors_code
 
 .PHONY: setup run test test-slow bench repro lint clean
 
@@ -28,6 +29,9 @@ test-slow: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/aquajax-bench $(ARGS)
+
+repro: $(STAMP)
+	scripts/repro.sh $(MDPS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check aquajax tests scripts

@@ -10,7 +10,7 @@ R), so seeds x hyperparameter points are one compilation:
     q = tables(state, static)                           # (R, S, A)
 
 Training proceeds in chunks of ``static.chunk`` episodes (``lax.scan`` over
-episodes, and inside over days), so that a Python loop (:func:`fit`) can report
+episodes, and inside a ``lax.while_loop`` over days), so that a Python loop (:func:`fit`) can report
 progress between jitted chunks without host callbacks in the hot loop.
 
 The tables of all runs live in one flat array, run index fastest:
@@ -26,7 +26,7 @@ Semantics:
   last transition is terminal (no bootstrap). With ``"last_bins"`` (the authors'
   code) an env's episode ends when it reaches the last time bin and the last
   weight bin (terminal), or at the ``max_steps`` cap (truncated: bootstraps);
-  finished envs idle, masked, until the episode's scan ends.
+  finished envs idle, masked, until every env of the batch is done.
 - **Exploration**: one uniform draw per decision, all draws of an episode
   drawn at once from ``fold_in(run_key, episode)``; see
   :func:`qlearning.epsilon_greedy`.
@@ -112,6 +112,7 @@ class EpisodeLog(NamedTuple):
 
 
 class _StepCarry(NamedTuple):
+    t: Array  # (), int32, step of the episode
     q: Array  # (S * A * R,)
     counts: Array  # (S * A * R,) all-zero scratch for duplicate writes (shape (0,) with one env)
     w: Array  # (E, R), g
@@ -277,8 +278,10 @@ def make_train(static: TrainStatic):
         )  # (R, steps, E)
         learning = ~state.stopped
 
-        def day(carry: _StepCarry, xs: tuple[Array, Array]) -> tuple[_StepCarry, None]:
-            t, u = xs  # (), (E, R)
+        draws = jnp.transpose(draws, (1, 2, 0))  # (steps, E, R)
+
+        def day(carry: _StepCarry) -> _StepCarry:
+            t, u = carry.t, draws[carry.t]  # (), (E, R)
             s = discretise.state_index(carry.w, t, grid)
             q_s = rows(carry.q, s, runs)
             action = per_decision(q_s, u, p_greedy)
@@ -294,13 +297,17 @@ def make_train(static: TrainStatic):
             counts, delta = average_duplicates(carry.counts, index, delta, mask)
             q = qlearning.scatter_add(carry.q, index, jnp.where(mask, a.alpha * delta, 0.0))
             w = jnp.where(carry.active, nxt.w, carry.w)
-            return _StepCarry(q=q, counts=counts, w=w, active=carry.active & ~over), None
+            return _StepCarry(t=t + 1, q=q, counts=counts, w=w, active=carry.active & ~over)
+
+        def any_active(carry: _StepCarry) -> Array:
+            return (carry.t < static.max_steps) & jnp.any(carry.active)
 
         w0 = jnp.broadcast_to(params.env.w0, (n_envs, n_runs)).astype(jnp.float32)
         counts = jnp.zeros(state.q.shape if n_envs > 1 else (0,), jnp.float32)
-        start = _StepCarry(q=state.q, counts=counts, w=w0, active=jnp.ones((n_envs, n_runs), bool))
-        steps = jnp.arange(static.max_steps, dtype=jnp.int32)
-        end, _ = jax.lax.scan(day, start, (steps, jnp.transpose(draws, (1, 2, 0))))
+        start = _StepCarry(t=jnp.zeros((), jnp.int32), q=state.q, counts=counts, w=w0,
+                           active=jnp.ones((n_envs, n_runs), bool))
+        # The episode ends once every env of every run is done (at the horizon for "fixed").
+        end = jax.lax.while_loop(any_active, day, start)
 
         policy = compared_policy(end.q, params)
         changes = jnp.sum(policy != state.policy, axis=0).astype(jnp.int32)

@@ -3,7 +3,7 @@
 # decision (and 7 days of feed), its growth formula, lambda 0.1, alpha 0.5, gamma 0.5,
 # 10-day time bins, Q = 0 with the largest-feeding column at 1, the error of the weight
 # before the step against the previous day's reference, episodes that end in the last time
-# and weight bin (capped here at twice the culture period), and the stopping rule
+# and weight bin (capped here at 400 days; the culture period is 335), and the stopping rule
 # "greedy policy unchanged for 0.7 x states episodes" (1.2 x for tanks).
 defaults:
   - override /growth: authors_code
@@ -20,8 +20,9 @@ discretise:
   dt: 10
 train:
   episode_end: last_bins
-  max_steps: 670
+  max_steps: 400
   stop_patience_per_state: ${system.authors_code.stop_patience_per_state}
+  stop_on: table
 system:
   step_days: 7.0
   temp_min: ${system.authors_code.temp_min}

@@ -15,6 +15,7 @@ train:
   max_steps: null
   stop_patience: 1
   stop_patience_per_state: null
+  stop_on: table
 system:
   step_days: 1.0
 mdp_name: literal
