@@ -19,7 +19,7 @@ import hydra
 import matplotlib
 from omegaconf import DictConfig
 
-from aquajax import config, io, pipeline, plots
+from aquajax import config, io, pipeline, plots, report
 
 
 def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: Path, figures=True):
@@ -41,7 +41,9 @@ def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: 
             plots.save(plots.growth_figure(result, days, seed), where / "growth.png")
             plots.save(plots.policy_figure(result), where / "policy_improvement.png")
         index.append({"dir": str(where.relative_to(outdir)) or ".", "point": result.point,
-                      "mape_mean": summary["mape"]["mean"], "episodes_mean": summary["episodes"]["mean"]})
+                      "mape_mean": summary["mape"]["mean"], "episodes_mean": summary["episodes"]["mean"],
+                      "versus_paper": report.paper_comparison(
+                          dict(settings, reward=result.point.get("reward.kind", setup.reward)), summary)})
     if len(results) > 1:
         (outdir / "grid.json").write_text(json.dumps(index, indent=2) + "\n")
     return index
@@ -54,6 +56,8 @@ def train_from_config(cfg: DictConfig, outdir: Path) -> list[dict]:
     for row in index:
         print(f"[aquajax] {row['dir']}: MAPE {row['mape_mean']:.2f} % (mean over {setup.seeds} seeds), "
               f"episodes {row['episodes_mean']:.0f}  {row['point'] or ''}")
+    if len(index) == 1:
+        print(f"[aquajax] {index[0]['versus_paper']}")
     print(f"[aquajax] trained {info.runs} runs, {info.env_steps:.3g} env steps in {info.seconds:.1f} s; "
           f"outputs in {outdir}")
     return index

@@ -260,6 +260,24 @@ def detect_table(found: list[tuple[dict, dict]]) -> str:
     return next(iter(names))
 
 
+def paper_comparison(settings: dict, summary: dict) -> str:
+    """One line: our mean metrics beside the paper's row for the same setting, where it has one.
+
+    The paper's tables are all tank experiments; its cage experiment (Fig. 5) has no numbers.
+    """
+    ours = ", ".join(f"{LABELS[c]} {summary[c]['mean']:.2f}" for c in ("mape", "final_weight", "fcr"))
+    if settings["system"] != "tank":
+        return (f"ours: {ours}. The paper reports no numbers for cages (Fig. 5 only); "
+                f"its tank Table 4 gives MAPE 4.86-12.87 %, final 351-425 g, FCR 1.02-1.05.")
+    key = (_norm(settings["dw"]), _norm(settings["dt"]), settings["reward"])
+    paper = dict(PAPER["paper_table4"]["rows"]).get(key)
+    if paper is None:
+        return f"ours: {ours}. The paper's Table 4 has no row for dw {key[0]}, dt {key[1]}, {key[2]}."
+    theirs = dict(zip(COLUMNS, paper))
+    return (f"ours: {ours}; paper Table 4 (dw {key[0]}, dt {key[1]}, {key[2]}): "
+            f"MAPE % {theirs['mape']}, final g {theirs['final_weight']}, FCR {theirs['fcr']}.")
+
+
 def write_report(root: Path, table: str | None = None) -> Path:
     """Write report.md and report.csv into ``root``; return the markdown path."""
     root = Path(root)

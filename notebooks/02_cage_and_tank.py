@@ -34,36 +34,30 @@ seeds = int(os.environ.get("AQUAJAX_NB_SEEDS", "10"))
 mdp = os.environ.get("AQUAJAX_NB_MDP", "tracking")
 
 
-def train(system: str):
+def train_and_plot(system: str):
+    """Train the paper's figure experiment for ``system`` and draw its two figures."""
     overrides = [f"+experiment=paper_fig{5 if system == 'cage' else 6}_{system}", f"mdp={mdp}",
                  f"train.seeds={seeds}", "output.progress=false"]
     if episodes:
         overrides.append(f"train.episodes={episodes}")
     setup = config.resolve(config.compose(overrides))
     (result,), info = pipeline.run(setup, progress=False)
-    return setup, result, info
+    print(f"{info.runs} runs, {info.env_steps:.3g} env steps in {info.seconds:.1f} s")
+    print({k: round(float(v.mean()), 2) for k, v in result.metrics.items()})
+    plots.growth_figure(result, setup.reference.day, io.best_seed(result), title=f"{system}, mdp={mdp}")
+    plots.policy_figure(result)
+    plt.show()
+    return result
 
 
 # %% [markdown]
 # ## Floating cages (Fig. 5)
 
 # %%
-setup, cage, info = train("cage")
-seed = io.best_seed(cage)
-print(f"{info.runs} runs, {info.env_steps:.3g} env steps in {info.seconds:.1f} s")
-print({k: round(float(v.mean()), 2) for k, v in cage.metrics.items()})
-plots.growth_figure(cage, setup.reference.day, seed, title=f"cage, mdp={mdp}")
-plots.policy_figure(cage)
-plt.show()
+cage = train_and_plot("cage")
 
 # %% [markdown]
 # ## Tanks on land (Fig. 6)
 
 # %%
-setup, tank, info = train("tank")
-seed = io.best_seed(tank)
-print(f"{info.runs} runs, {info.env_steps:.3g} env steps in {info.seconds:.1f} s")
-print({k: round(float(v.mean()), 2) for k, v in tank.metrics.items()})
-plots.growth_figure(tank, setup.reference.day, seed, title=f"tank, mdp={mdp}")
-plots.policy_figure(tank)
-plt.show()
+tank = train_and_plot("tank")
