@@ -190,8 +190,11 @@ def resolve(cfg: Any) -> Setup:
     seeds = _number("train", "seeds", trainc.get("seeds", 1), integer=True)
     if seeds < 1:
         raise ValueError(f"train.seeds={seeds} must be >= 1")
-    setup = Setup(cfg.get("experiment"), cfg.get("mdp_name"), rewardc["kind"], ref, static, train.TrainParams(env_params, agent), grid_cfg, seeds,
-                  _number("", "seed", cfg.get("seed", 0), integer=True))
+    setup = Setup(
+        experiment=cfg.get("experiment"), mdp=cfg.get("mdp_name"), reward=rewardc["kind"], reference=ref,
+        static=static, params=train.TrainParams(env_params, agent), grid=grid_cfg, seeds=seeds,
+        seed=_number("", "seed", cfg.get("seed", 0), integer=True),
+    )
     for point in grid_points(setup):  # validate every grid point before compiling
         p = apply_point(setup.params, point)
         train.check_agent(p.agent)
@@ -205,7 +208,7 @@ def resolve(cfg: Any) -> Setup:
 def grid_points(setup: Setup) -> list[dict[str, float]]:
     """The cartesian product of the grid, as a list of {key: value} (one empty point if no grid)."""
     keys = list(setup.grid)
-    return [dict(zip(keys, combo)) for combo in itertools.product(*(setup.grid[k] for k in keys))]
+    return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*(setup.grid[k] for k in keys))]
 
 
 def apply_point(params: train.TrainParams, point: Mapping[str, float | str]) -> train.TrainParams:

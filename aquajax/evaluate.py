@@ -12,7 +12,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from aquajax import discretise, env, metrics, qlearning
+from aquajax import discretise, env, metrics
 from aquajax.discretise import Discretiser
 
 Array = jax.Array
@@ -50,7 +50,3 @@ def evaluate(q: Array, params: env.EnvParams, config: env.EnvConfig, grid: Discr
     rollout = greedy_rollout(q, params, config, grid)
     return rollout, metrics.summary(rollout.w, rollout.w_ref, rollout.ration)
 
-
-def greedy_actions(q: Array, config: env.EnvConfig, grid: Discretiser) -> Array:
-    """Greedy action per state, (S,) int32."""
-    return qlearning.greedy_policy(q.reshape(grid.n_states, config.n_actions))

@@ -34,8 +34,14 @@ def _growth_step(w, f, T, DO, UIA, g, days):
     tau = math.exp(-g["kappa"] * x**4)
     sig, vv = 1.0, 1.0
     if g["apply_do_uia"]:
-        sig = 1.0 if DO > g["DOcrit"] else (DO - g["DOmin"]) / (g["DOcrit"] - g["DOmin"]) if DO > g["DOmin"] else 0.0
-        vv = 1.0 if UIA < g["UIAcrit"] else (g["UIAmax"] - UIA) / (g["UIAmax"] - g["UIAcrit"]) if UIA < g["UIAmax"] else 0.0
+        if DO <= g["DOmin"]:
+            sig = 0.0
+        elif DO <= g["DOcrit"]:
+            sig = (DO - g["DOmin"]) / (g["DOcrit"] - g["DOmin"])
+        if UIA >= g["UIAmax"]:
+            vv = 0.0
+        elif UIA >= g["UIAcrit"]:
+            vv = (g["UIAmax"] - UIA) / (g["UIAmax"] - g["UIAcrit"])
     k = g["kmin"] * math.exp(g["j"] * (T - g["Tmin"]))
     wc = max(w, g["w_floor"])
     psi = g["h"] * g["rho"] * f * g["b"] * (1 - g["a"]) * tau * sig
@@ -65,8 +71,8 @@ def run(static: TrainStatic, params: TrainParams, draws=None, seed: int = 0) -> 
     alpha, gamma, eps0, t_eps = (float(x) for x in (a.alpha, a.gamma, a.eps0, a.t_eps))
     patience = int(a.stop_patience)
     n_a, n_s = cfg.n_actions, grid.n_states
-    row = [float(a.q_init) + (float(a.q_init_max_feed) if i // cfg.n_temp == cfg.n_feed - 1 else 0.0) for i in range(n_a)]
-    q = row * n_s
+    largest_feed = [i // cfg.n_temp == cfg.n_feed - 1 for i in range(n_a)]
+    q = [float(a.q_init) + float(a.q_init_max_feed) * big for big in largest_feed] * n_s
     rng = np.random.default_rng(seed)
     at = lambda xs, t: xs[min(t, len(xs) - 1)]  # noqa: E731
 
@@ -139,7 +145,7 @@ def run(static: TrainStatic, params: TrainParams, draws=None, seed: int = 0) -> 
                 break
         episodes += 1
         new_policy = compared_policy()
-        n_changed = sum(x != y for x, y in zip(new_policy, policy))
+        n_changed = sum(x != y for x, y in zip(new_policy, policy, strict=True))
         policy = new_policy
         changes.append(n_changed)
         unchanged = unchanged + 1 if n_changed == 0 else 0

@@ -55,7 +55,7 @@ def run(setup: config.Setup, progress: bool = True) -> tuple[list[PointResult], 
             episodes=episodes[sl],
             converged=converged[sl],
             policy_changes=result.policy_changes[sl],
-            rollout=jax.tree_util.tree_map(lambda x: np.asarray(x)[sl], rollouts),
+            rollout=jax.tree_util.tree_map(lambda x, sl=sl: np.asarray(x)[sl], rollouts),
             metrics={k: np.asarray(v)[sl] for k, v in metrics.items()},
         ))
     steps_per_episode = static.max_steps * static.n_envs

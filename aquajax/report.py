@@ -111,7 +111,7 @@ def collect(root: Path) -> list[tuple[dict, dict]]:
 
 def build_rows(table: str, found: list[tuple[dict, dict]]) -> list[Row]:
     spec = PAPER[table]
-    paper = {tuple(_norm(v) for v in k): dict(zip(COLUMNS, vals)) for k, vals in spec["rows"]}
+    paper = {tuple(_norm(v) for v in k): dict(zip(COLUMNS, vals, strict=True)) for k, vals in spec["rows"]}
     rows = []
     for settings, metrics in found:
         key = tuple(_norm(_key_of(settings, k)) for k in spec["keys"])
@@ -232,7 +232,7 @@ def render(table: str, rows: list[Row], title: str) -> tuple[str, list[list[str]
         ours = [f"{_fmt(r.ours[c]['mean'], c)} +- {_fmt(r.ours[c]['std'], c)}" for c in COLUMNS]
         paper = [_fmt(r.paper[c], c) if r.paper else "-" for c in COLUMNS]
         md.append("| " + " | ".join(str(k) for k in r.key) + " | "
-                  + " | ".join(f"{o} / {p}" for o, p in zip(ours, paper)) + " |")
+                  + " | ".join(f"{o} / {p}" for o, p in zip(ours, paper, strict=True)) + " |")
         table_rows.append([str(k) for k in r.key]
                           + [f"{r.ours[c]['mean']:.6g}" for c in COLUMNS]
                           + [f"{r.ours[c]['std']:.6g}" for c in COLUMNS]
@@ -255,8 +255,8 @@ def detect_table(found: list[tuple[dict, dict]]) -> str:
     names = {s.get("experiment") for s, _ in found}
     names.discard(None)
     if len(names) != 1 or next(iter(names)) not in PAPER:
-        raise ValueError(f"cannot tell which paper table these runs reproduce (experiments: {sorted(map(str, names))}); "
-                         f"pass --table, one of {sorted(PAPER)}")
+        raise ValueError(f"cannot tell which paper table these runs reproduce "
+                         f"(experiments: {sorted(map(str, names))}); pass --table, one of {sorted(PAPER)}")
     return next(iter(names))
 
 
@@ -273,7 +273,7 @@ def paper_comparison(settings: dict, summary: dict) -> str:
     paper = dict(PAPER["paper_table4"]["rows"]).get(key)
     if paper is None:
         return f"ours: {ours}. The paper's Table 4 has no row for dw {key[0]}, dt {key[1]}, {key[2]}."
-    theirs = dict(zip(COLUMNS, paper))
+    theirs = dict(zip(COLUMNS, paper, strict=True))
     return (f"ours: {ours}; paper Table 4 (dw {key[0]}, dt {key[1]}, {key[2]}): "
             f"MAPE % {theirs['mape']}, final g {theirs['final_weight']}, FCR {theirs['fcr']}.")
 

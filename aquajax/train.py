@@ -369,6 +369,12 @@ def fit(
 
     Stops early once every run has met its stopping rule.
     """
+    n_entries = keys.shape[0] * static.grid.n_states * static.env.n_actions
+    if n_entries >= 2**31:
+        raise ValueError(
+            f"{keys.shape[0]} runs x {static.grid.n_states} states x {static.env.n_actions} actions = "
+            f"{n_entries} table entries exceed the int32 index range; train fewer runs per call"
+        )
     init, run_chunk, _ = make_train(static)
     state = jax.jit(init)(keys, params)
     chunk = jax.jit(run_chunk, donate_argnums=0)

@@ -106,8 +106,9 @@ def _scipy_trajectory(feeds, w0, T=29.7):
     kT = p["kmin"] * math.exp(p["j"] * (T - p["Tmin"]))
     out, w = [w0], w0
     for f in feeds:
-        rhs = lambda t, y, f=f: [p["h"] * f * p["b"] * (1 - p["a"]) * tau * y[0] ** p["m"]
-                                 - kT * y[0] ** p["n"]]
+        def rhs(t, y, f=f):
+            return [p["h"] * f * p["b"] * (1 - p["a"]) * tau * y[0] ** p["m"] - kT * y[0] ** p["n"]]
+
         w = solve_ivp(rhs, (0.0, 1.0), [w], method="DOP853", rtol=1e-10, atol=1e-10).y[0, -1]
         out.append(w)
     return np.array(out)
