@@ -173,3 +173,12 @@ def test_cli_runs_from_any_directory_and_sweeps(tmp_path):
     for job in ("0", "1"):
         assert (tmp_path / "sweep" / job / "metrics.json").is_file()
     assert Path(tmp_path / "sweep" / "multirun.yaml").is_file()
+
+
+def test_cli_sweep_with_the_joblib_launcher_preset(tmp_path):
+    proc = _cli(["-m", "hydra/launcher=joblib_2cores", *TINY, "train.episodes=10", "agent.alpha=0.1,0.5",
+                 "output.figures=false", f"hydra.sweep.dir={tmp_path / 'sweep'}"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    alphas = sorted(json.loads((tmp_path / "sweep" / job / "metrics.json").read_text())["settings"]["agent"]["alpha"]
+                    for job in ("0", "1"))
+    assert alphas == pytest.approx([0.1, 0.5])
