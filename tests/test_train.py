@@ -108,7 +108,7 @@ def test_batched_shapes_and_determinism():
     assert not np.allclose(q[0], q[1])  # different seeds, different tables
     # Runs of a batch are independent: run 2 alone gives the same table as in the batch.
     alone, _ = jax.jit(fn)(keys[2:3], _batch(params, 1))
-    np.testing.assert_allclose(train.tables(alone, static)[0], q[2], rtol=1e-6, atol=1e-8)
+    np.testing.assert_array_equal(train.tables(alone, static)[0], q[2])
 
 
 def test_several_envs_average_duplicate_updates():
