@@ -43,6 +43,7 @@ def write_tables(path: Path, result: PointResult) -> None:
     np.savez_compressed(
         path, q=result.q, episodes=result.episodes, converged=result.converged,
         policy=np.argmax(result.q, axis=-1).astype(np.int32),
+        policy_changes=result.policy_changes.astype(np.int32),
     )
 
 

@@ -206,12 +206,21 @@ CONCLUSIONS = {
 
 
 def _best(rows: list[Row], key: tuple) -> tuple[str, str]:
+    """Verdict on "row ``key`` has the lowest mean MAPE"; a runner-up within noise is "not resolved"."""
     means = {r.key: r.ours["mape"]["mean"] for r in rows}
-    if not means:
-        return FAILS, "no rows"
+    if key not in means:
+        return FAILS, f"no row {key}"
     best = min(means, key=means.get)
-    return (HOLDS if best == key else FAILS,
-            f"lowest mean MAPE at {best} ({means[best]:.2f} %); {key}: {means.get(key, math.nan):.2f} %")
+    evidence = f"lowest mean MAPE at {best} ({means[best]:.2f} %); {key}: {means[key]:.2f} %"
+    if best == key:
+        others = [k for k in means if k != key]
+        runner_up = min(others, key=means.get) if others else None
+        if runner_up is None:
+            return HOLDS, evidence
+        verdict, _ = _less(rows, "mape", lambda k: k == key, lambda k: k == runner_up, "", "")
+        return (HOLDS if verdict == HOLDS else UNRESOLVED), f"{evidence}; runner-up {runner_up} {means[runner_up]:.2f} %"
+    verdict, _ = _less(rows, "mape", lambda k: k == best, lambda k: k == key, "", "")
+    return (FAILS if verdict == HOLDS else UNRESOLVED), evidence
 
 
 def _fmt(x: float, column: str) -> str:

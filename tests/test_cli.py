@@ -154,6 +154,7 @@ def test_cli_end_to_end_writes_every_output(tmp_path):
     assert len(lines) == 1 + 61  # days 0..60
     tables = np.load(out / "q_tables.npz")
     assert tables["q"].shape[0] == 2
+    assert tables["policy_changes"].shape == (2, 20)
     assert "outputs in" in proc.stdout
 
 
