@@ -218,7 +218,8 @@ def _best(rows: list[Row], key: tuple) -> tuple[str, str]:
         if runner_up is None:
             return HOLDS, evidence
         verdict, _ = _less(rows, "mape", lambda k: k == key, lambda k: k == runner_up, "", "")
-        return (HOLDS if verdict == HOLDS else UNRESOLVED), f"{evidence}; runner-up {runner_up} {means[runner_up]:.2f} %"
+        evidence += f"; runner-up {runner_up} {means[runner_up]:.2f} %"
+        return (HOLDS if verdict == HOLDS else UNRESOLVED), evidence
     verdict, _ = _less(rows, "mape", lambda k: k == best, lambda k: k == key, "", "")
     return (FAILS if verdict == HOLDS else UNRESOLVED), evidence
 
