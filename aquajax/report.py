@@ -19,6 +19,7 @@ import argparse
 import csv
 import json
 import math
+import statistics
 from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
@@ -234,15 +235,18 @@ def _fmt(x: float, column: str) -> str:
 
 def render(table: str, rows: list[Row], title: str) -> tuple[str, list[list[str]]]:
     keys = PAPER[table]["keys"]
-    md = [f"# {title}", "", f"Mean +- std over seeds (n = {_seeds(rows)}); the paper's single run beside.", ""]
-    md.append("| " + " | ".join(keys) + " | " + " | ".join(f"{LABELS[c]}<br>ours / paper" for c in COLUMNS) + " |")
-    md.append("|" + "---|" * (len(keys) + len(COLUMNS)))
+    md = [f"# {title}", "", f"Mean +- std over seeds (n = {_seeds(rows)}); the paper's single run beside. "
+          "The median MAPE over seeds shows when one failed seed dominates the mean.", ""]
+    md.append("| " + " | ".join(keys) + " | " + " | ".join(f"{LABELS[c]}<br>ours / paper" for c in COLUMNS)
+              + " | MAPE % median |")
+    md.append("|" + "---|" * (len(keys) + len(COLUMNS) + 1))
     table_rows = []
     for r in rows:
         ours = [f"{_fmt(r.ours[c]['mean'], c)} +- {_fmt(r.ours[c]['std'], c)}" for c in COLUMNS]
         paper = [_fmt(r.paper[c], c) if r.paper else "-" for c in COLUMNS]
+        median = statistics.median(r.ours["mape"]["per_seed"])
         md.append("| " + " | ".join(str(k) for k in r.key) + " | "
-                  + " | ".join(f"{o} / {p}" for o, p in zip(ours, paper, strict=True)) + " |")
+                  + " | ".join(f"{o} / {p}" for o, p in zip(ours, paper, strict=True)) + f" | {median:.2f} |")
         table_rows.append([str(k) for k in r.key]
                           + [f"{r.ours[c]['mean']:.6g}" for c in COLUMNS]
                           + [f"{r.ours[c]['std']:.6g}" for c in COLUMNS]
