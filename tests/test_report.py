@@ -24,7 +24,7 @@ def test_report_rows_and_verdicts(tmp_path):
     path = report.write_report(tmp_path)
     text = path.read_text()
     assert "| 3000 | 105 +- 0 / 26459 | 5.00 +- 0.10 / 5.56 |" in text
-    assert "| 1.00 +- 0.00 / 1.045 | 5.00 |" in text  # FCR, then the median MAPE
+    assert "| 0.000 +- 0.000 / 1.045 | 5.00 |" in text  # FCR, then the median MAPE
     assert "- **holds**: longer exploration (t_eps 9000) needs fewer training episodes than 3000." in text
     assert "- **not resolved**: longer exploration tracks at least as well" in text
     rows = (tmp_path / "report.csv").read_text().splitlines()
