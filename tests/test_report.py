@@ -8,7 +8,7 @@ from aquajax import report
 def _write(root, name, t_eps, episodes, mape):
     where = root / name
     where.mkdir(parents=True)
-    metrics = {c: {"mean": 0.0, "std": 0.0, "per_seed": [1.0, 1.0]} for c in report.COLUMNS}
+    metrics = {c: {"mean": 1.0, "std": 0.0, "per_seed": [1.0, 1.0]} for c in report.COLUMNS}
     for column, values in (("episodes", episodes), ("mape", mape)):
         metrics[column] = {"mean": sum(values) / len(values), "std": 0.1, "per_seed": values}
     metrics["settings"] = {"experiment": "paper_table6", "system": "tank", "dw": 10.0, "dt": 7,
@@ -24,7 +24,7 @@ def test_report_rows_and_verdicts(tmp_path):
     path = report.write_report(tmp_path)
     text = path.read_text()
     assert "| 3000 | 105 +- 0 / 26459 | 5.00 +- 0.10 / 5.56 |" in text
-    assert "| 0.000 +- 0.000 / 1.045 | 5.00 |" in text  # FCR, then the median MAPE
+    assert "| 1.000 +- 0.000 / 1.045 | 5.00 |" in text  # FCR, then the median MAPE
     assert "- **holds**: longer exploration (t_eps 9000) needs fewer training episodes than 3000." in text
     assert "- **not resolved**: longer exploration tracks at least as well" in text
     rows = (tmp_path / "report.csv").read_text().splitlines()
