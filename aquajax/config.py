@@ -33,7 +33,12 @@ GRID_KEYS = {
     "reward.lam": ("env", "lam"),
     "reward.kind": ("env", "reward_weights"),  # values are reward names: l2, l2_l1, l1
     "system.step_days": ("env", "step_days"),
+    # and "growth.<field>" for every GrowthParams field, e.g. growth.rho (disturbed coefficients)
 }
+
+
+def _is_grid_key(key: str) -> bool:
+    return key in GRID_KEYS or (key.startswith("growth.") and key[7:] in growth.GrowthParams._fields)
 
 
 class Setup(NamedTuple):
@@ -75,7 +80,7 @@ def _to_dict(cfg: Any) -> dict:
 
 
 def _number(section: str, key: str, value: Any, integer: bool = False) -> float | int:
-    name = f"{section}.{key}"
+    name = f"{section}.{key}" if section else key
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{name}={value!r} must be a number")
     if not math.isfinite(value):
@@ -177,8 +182,10 @@ def resolve(cfg: Any) -> Setup:
 
     grid_cfg = {str(k): v for k, v in (cfg.get("grid") or {}).items()}
     for key, values in grid_cfg.items():
-        if key not in GRID_KEYS:
-            raise ValueError(f"grid key {key!r} is not a numeric hyperparameter; allowed: {sorted(GRID_KEYS)}")
+        if not _is_grid_key(key):
+            raise ValueError(
+                f"grid key {key!r} is not a numeric hyperparameter; allowed: {sorted(GRID_KEYS)} or growth.<field>"
+            )
         if not isinstance(values, (list, tuple)) or not values:
             raise ValueError(f"grid.{key}={values!r} must be a non-empty list")
         if key == "reward.kind":
@@ -198,6 +205,7 @@ def resolve(cfg: Any) -> Setup:
     for point in grid_points(setup):  # validate every grid point before compiling
         p = apply_point(setup.params, point)
         train.check_agent(p.agent)
+        growth.validate(growth.GrowthParams(*(float(x) for x in p.env.growth)))
         if not float(p.env.lam) >= 0:
             raise ValueError(f"reward.lam={float(p.env.lam)} must be >= 0")
         if not float(p.env.step_days) > 0:
@@ -214,6 +222,10 @@ def grid_points(setup: Setup) -> list[dict[str, float]]:
 def apply_point(params: train.TrainParams, point: Mapping[str, float | str]) -> train.TrainParams:
     """``params`` with the grid values of ``point`` substituted."""
     for key, value in point.items():
+        if key.startswith("growth."):
+            coefficients = params.env.growth._replace(**{key[7:]: jnp.float32(value)})
+            params = params._replace(env=params.env._replace(growth=coefficients))
+            continue
         group, field = GRID_KEYS[key]
         leaf = rewards.weights(value) if key == "reward.kind" else np.float32(value)
         part = getattr(params, group)

@@ -67,6 +67,16 @@ def test_documented_overrides_reach_the_settings():
     assert (s.seeds, s.seed) == (3, 5)
 
 
+def test_grid_over_growth_coefficients():
+    setup = config.resolve(_compose(TINY + ["+grid={growth.rho: [0.9, 1.1], growth.kmin: [0.001]}"]))
+    params, _, points = config.batch(setup)
+    assert len(points) == 2
+    np.testing.assert_allclose(params.env.growth.rho, [0.9, 0.9, 1.1, 1.1], rtol=1e-6)
+    np.testing.assert_allclose(params.env.growth.kmin, 0.001, rtol=1e-6)
+    with pytest.raises(ValueError, match="rho=2.5"):
+        config.resolve(_compose(TINY + ["+grid={growth.rho: [2.5]}"]))
+
+
 def test_grid_over_reward_kinds():
     setup = config.resolve(_compose(TINY + ["+grid={reward.kind: [l2, l2_l1, l1]}"]))
     params, _, points = config.batch(setup)
