@@ -101,16 +101,9 @@ def load_reference(cfg: Mapping) -> reference.Reference:
     return reference.thailand(first, last)
 
 
-def resolve(cfg: Any) -> Setup:
-    """Typed, validated settings from a configuration (DictConfig or nested dict)."""
-    cfg = _to_dict(cfg)
-    sysc, agentc, disc, trainc = (cfg[k] for k in ("system", "agent", "discretise", "train"))
-    rewardc, growthc = cfg["reward"], cfg["growth"]
-
-    g = growth.preset(growthc["preset"], **(growthc.get("overrides") or {}))
-    ref = load_reference(cfg)
+def _environment(sysc: dict, rewardc: dict, g: growth.GrowthParams, ref: reference.Reference):
+    """The env's static config and numeric parameters from the system and reward sections."""
     horizon = ref.n_steps
-
     kind = sysc["kind"]
     if kind not in env.SYSTEMS:
         raise ValueError(f"system.kind={kind!r} is unknown; allowed: {list(env.SYSTEMS)}")
@@ -146,6 +139,17 @@ def resolve(cfg: Any) -> Setup:
         lam=_number("reward", "lam", rewardc["lam"]),
         step_days=_number("system", "step_days", sysc.get("step_days", 1.0)),
     )
+    return env_cfg, env_params
+
+
+def resolve(cfg: Any) -> Setup:
+    """Typed, validated settings from a configuration (DictConfig or nested dict)."""
+    cfg = _to_dict(cfg)
+    agentc, disc, trainc, rewardc = (cfg[k] for k in ("agent", "discretise", "train", "reward"))
+    g = growth.preset(cfg["growth"]["preset"], **(cfg["growth"].get("overrides") or {}))
+    ref = load_reference(cfg)
+    horizon = ref.n_steps
+    env_cfg, env_params = _environment(cfg["system"], rewardc, g, ref)
 
     w_min = ref.w0 if disc.get("w_min") is None else _number("discretise", "w_min", disc["w_min"])
     grid = discretise.make(
