@@ -35,16 +35,31 @@ def growth_figure(result: PointResult, days: np.ndarray, seed: int, title: str =
     return fig
 
 
+def _rolling_mean(x: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over ``window`` episodes (shorter at the start)."""
+    c = np.cumsum(np.concatenate([[0.0], x]))
+    n = np.arange(1, len(x) + 1)
+    lo = np.maximum(n - window, 0)
+    return (c[n] - c[lo]) / (n - lo)
+
+
 def policy_figure(result: PointResult) -> plt.Figure:
-    """States whose greedy action changed after each episode, per seed."""
+    """States (or plan days) whose greedy action changed after each episode: a trailing mean
+    per seed (thin) and the mean over seeds (bold)."""
     fig, ax = plt.subplots(figsize=(7, 3.5))
+    n_max = int(result.episodes.max())
+    window = max(1, n_max // 150)
+    curves = np.full((len(result.episodes), n_max), np.nan)
     for i, row in enumerate(result.policy_changes):
         n = int(result.episodes[i])
-        ax.plot(np.arange(1, n + 1), np.maximum(row[:n], 0.5), lw=0.6, alpha=0.6)
-    ax.set_yscale("log")
+        curves[i, :n] = _rolling_mean(row[:n].astype(float), window)
+        ax.plot(np.arange(1, n + 1), curves[i, :n], lw=0.5, alpha=0.4)
+    ax.plot(np.arange(1, n_max + 1), np.nanmean(curves, axis=0), "k", lw=1.5, label="mean over seeds")
+    ax.set_yscale("symlog", linthresh=1.0)
     ax.set_xlabel("episode")
-    ax.set_ylabel("states with a new greedy action")
-    ax.set_title("policy improvement (one line per seed)")
+    ax.set_ylabel("greedy actions changed")
+    ax.set_title(f"policy improvement (trailing mean over {window} episodes)")
+    ax.legend()
     fig.tight_layout()
     return fig
 
