@@ -51,6 +51,7 @@ class Setup(NamedTuple):
     grid: dict[str, list[float]]  # GRID_KEYS name -> values (cartesian product)
     seeds: int
     seed: int
+    harvest_at_last_bins: bool = False  # evaluation: harvest on reaching the last time and weight bin
 
 
 def conf_dir() -> Path:
@@ -90,6 +91,12 @@ def _number(section: str, key: str, value: Any, integer: bool = False) -> float 
             raise ValueError(f"{name}={value!r} must be a whole number")
         return int(value)
     return float(value)
+
+
+def _flag(section: str, key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ValueError(f"{section}.{key}={value!r} must be true or false")
+    return value
 
 
 def load_reference(cfg: Mapping) -> reference.Reference:
@@ -205,6 +212,8 @@ def resolve(cfg: Any) -> Setup:
         experiment=cfg.get("experiment"), mdp=cfg.get("mdp_name"), reward=rewardc["kind"], reference=ref,
         static=static, params=train.TrainParams(env_params, agent), grid=grid_cfg, seeds=seeds,
         seed=_number("", "seed", cfg.get("seed", 0), integer=True),
+        harvest_at_last_bins=_flag("evaluate", "harvest_at_last_bins",
+                                   (cfg.get("evaluate") or {}).get("harvest_at_last_bins", False)),
     )
     for point in grid_points(setup):  # validate every grid point before compiling
         p = apply_point(setup.params, point)
@@ -264,6 +273,7 @@ def describe(setup: Setup) -> dict[str, Any]:
         "dw": s.grid.dw, "dt": s.grid.dt, "envs_per_run": s.n_envs, "episodes": s.episodes,
         "episode_end": s.episode_end, "max_steps": s.max_steps, "stop_on": s.stop_on,
         "seeds": setup.seeds, "seed": setup.seed, "reference": setup.reference.name,
+        "harvest_at_last_bins": setup.harvest_at_last_bins,
         "agent": {k: float(v) for k, v in setup.params.agent._asdict().items()},
         "lam": float(setup.params.env.lam), "step_days": float(setup.params.env.step_days),
         "growth": {k: float(v) for k, v in setup.params.env.growth._asdict().items()},

@@ -2,7 +2,10 @@
 
 The rollout starts at the stocking weight and follows the table's greedy action
 in every state for the ``horizon`` steps of the culture period (whatever the
-training's episode end), so every run is judged on the same days.
+training's episode end), so every run is judged on the same days. With
+``harvest_at_last_bins`` the fish is harvested once it reaches the last time
+and weight bin (the authors' terminal rule): from then on its weight is held
+and no feed is given.
 """
 
 from __future__ import annotations
@@ -27,7 +30,9 @@ class Rollout(NamedTuple):
     action: Array  # (D - 1,), int32, action index
 
 
-def greedy_rollout(q: Array, params: env.EnvParams, config: env.EnvConfig, grid: Discretiser) -> Rollout:
+def greedy_rollout(
+    q: Array, params: env.EnvParams, config: env.EnvConfig, grid: Discretiser, harvest_at_last_bins: bool = False
+) -> Rollout:
     """Follow the greedy policy of ``q`` ((S * A,) or (S, A)) for ``config.horizon`` steps."""
     table = q.reshape(grid.n_states, config.n_actions)
 
@@ -35,6 +40,10 @@ def greedy_rollout(q: Array, params: env.EnvParams, config: env.EnvConfig, grid:
         s = discretise.state_index(state.w, state.t, grid)
         action = jnp.argmax(table[s]).astype(jnp.int32)
         _, nxt, _, _, info = env.step(None, state, action, params, config)
+        if harvest_at_last_bins:
+            harvested = discretise.is_last_bins(state.w, state.t, grid)
+            nxt = nxt._replace(w=jnp.where(harvested, state.w, nxt.w))
+            info = info._replace(f=jnp.where(harvested, 0.0, info.f), ration=jnp.where(harvested, 0.0, info.ration))
         return nxt, (nxt.w, info.f, info.T, info.ration, action)
 
     _, start = env.reset(None, params)
@@ -45,8 +54,10 @@ def greedy_rollout(q: Array, params: env.EnvParams, config: env.EnvConfig, grid:
     return Rollout(w=w, w_ref=w_ref, f=f, T=T, ration=ration, action=action)
 
 
-def evaluate(q: Array, params: env.EnvParams, config: env.EnvConfig, grid: Discretiser):
+def evaluate(
+    q: Array, params: env.EnvParams, config: env.EnvConfig, grid: Discretiser, harvest_at_last_bins: bool = False
+):
     """Greedy rollout of one table and its :func:`metrics.summary`."""
-    rollout = greedy_rollout(q, params, config, grid)
+    rollout = greedy_rollout(q, params, config, grid, harvest_at_last_bins)
     return rollout, metrics.summary(rollout.w, rollout.w_ref, rollout.ration)
 

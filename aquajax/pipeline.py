@@ -40,8 +40,8 @@ def run(setup: config.Setup, progress: bool = True) -> tuple[list[PointResult], 
     state = result.state
     q = train.tables(state, static)
     rollouts, metrics = jax.jit(
-        jax.vmap(evaluate.evaluate, in_axes=(0, 0, None, None)), static_argnums=(2, 3)
-    )(q, params.env, static.env, static.grid)
+        jax.vmap(evaluate.evaluate, in_axes=(0, 0, None, None, None)), static_argnums=(2, 3, 4)
+    )(q, params.env, static.env, static.grid, setup.harvest_at_last_bins)
     episodes = np.asarray(state.episode)
     patience = np.asarray(params.agent.stop_patience)
     converged = (patience > 0) & (np.asarray(state.unchanged) >= patience)

@@ -46,6 +46,9 @@ train:
 # Each point writes its own subdirectory point_NNN/ with the single-run outputs.
 grid: {}
 
+evaluate:
+  harvest_at_last_bins: false  # greedy evaluation: hold the weight (no more feed) once the fish reaches the last time and weight bin, the authors' terminal rule
+
 output:
   figures: true            # write growth.png and policy_improvement.png
   progress: true           # progress line on stderr between chunks

@@ -106,6 +106,7 @@ def test_grid_batches_points_and_seeds():
         ("system.feed_max=1.5", "0 < low < high <= 1"),
         ("train.episodes=0", "train.episodes=0"),
         ("train.stop_patience=-2", "train.stop_patience=-2"),
+        ("evaluate.harvest_at_last_bins=3", "must be true or false"),
         ("+grid={train.stop_patience: [10, 2.5]}", "agent.stop_patience=2.5"),
         ("train.episode_end=never", "unknown episode_end"),
         ("+grid={agent.gamma: [0.5, 1.5]}", "agent.gamma=1.5"),
