@@ -32,7 +32,7 @@ def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: 
     for i, result in enumerate(results):
         where = outdir if len(results) == 1 else outdir / f"point_{i:03d}"
         where.mkdir(parents=True, exist_ok=True)
-        summary = io.write_metrics(where / "metrics.json", result, dict(settings, point=result.point))
+        summary = io.write_metrics(where / "metrics.json", result, settings)
         io.write_tables(where / "q_tables.npz", result)
         seed = io.best_seed(result)
         io.write_schedule(where / "schedule.csv", result, setup.reference, seed)

@@ -84,7 +84,7 @@ def epsilon_greedy(q_s: Array, u: Array, p_greedy: Array) -> Array:
 
 def greedy_policy(q: Array) -> Array:
     """Greedy action of every state: (..., S, A) -> (..., S) int32."""
-    return jnp.argmax(q, axis=-1).astype(jnp.int32)
+    return row_argmax(q, axis=-1)
 
 
 def initial_table(

@@ -218,20 +218,22 @@ def make_train(static: TrainStatic):
         """Greedy policy of every run from (S, A, R) tables -> (S, R)."""
         return qlearning.row_argmax(q, axis=1)
 
+    def advance(w: Array, t: Array, action: Array, env_params: env.EnvParams) -> tuple[Array, Array]:
+        """(weight after the step, reward) of every env (E, R) on step ``t``."""
+        env_state = env.EnvState(w=w, t=jnp.full(w.shape, t, jnp.int32), feed=jnp.zeros_like(w))
+        _, nxt, r, _, _ = env_step(env_state, action, env_params)
+        return nxt.w, r
+
     def greedy_plan(q: Array, params: TrainParams) -> Array:
         """Actions (H, R) of each run's greedy rollout over the culture period."""
-        n_runs = params.env.w0.shape[0]
-        runs = jnp.arange(n_runs)
-        one_env = jax.vmap(lambda s, a, p: env.step(None, s, a, p, cfg))
+        runs = jnp.arange(params.env.w0.shape[0])
 
-        def day(w: Array, t: Array):
-            s = discretise.state_index(w, t, grid)
-            action = qlearning.row_argmax(rows(q, s[None], runs)[0])
-            env_state = env.EnvState(w=w, t=jnp.full(w.shape, t, jnp.int32), feed=jnp.zeros_like(w))
-            _, nxt, _, _, _ = one_env(env_state, action, params.env)
-            return nxt.w, action
+        def day(w: Array, t: Array):  # w: (1, R), one greedy env per run
+            action = qlearning.row_argmax(rows(q, discretise.state_index(w, t, grid), runs))
+            w_next, _ = advance(w, t, action, params.env)
+            return w_next, action[0]
 
-        w0 = params.env.w0.astype(jnp.float32)
+        w0 = params.env.w0.astype(jnp.float32)[None]
         _, plan = jax.lax.scan(day, w0, jnp.arange(cfg.horizon, dtype=jnp.int32))
         return plan
 
@@ -285,18 +287,16 @@ def make_train(static: TrainStatic):
             s = discretise.state_index(carry.w, t, grid)
             q_s = rows(carry.q, s, runs)
             action = per_decision(q_s, u, p_greedy)
-            t_vec = jnp.full(carry.w.shape, t, jnp.int32)
-            env_state = env.EnvState(w=carry.w, t=t_vec, feed=jnp.zeros_like(carry.w))
-            _, nxt, r, _, _ = env_step(env_state, action, params.env)
-            terminal, over = env_done(nxt.w, t + 1)
-            q_next = rows(carry.q, discretise.state_index(nxt.w, t + 1, grid), runs)
+            w_next, r = advance(carry.w, t, action, params.env)
+            terminal, over = env_done(w_next, t + 1)
+            q_next = rows(carry.q, discretise.state_index(w_next, t + 1, grid), runs)
             discount = jnp.where(terminal, 0.0, a.gamma)
             delta = per_td(q_s, action, r, discount, q_next)
             mask = carry.active & learning
             index = (s * n_actions + action) * n_runs + runs
             counts, delta = average_duplicates(carry.counts, index, delta, mask)
             q = qlearning.scatter_add(carry.q, index, jnp.where(mask, a.alpha * delta, 0.0))
-            w = jnp.where(carry.active, nxt.w, carry.w)
+            w = jnp.where(carry.active, w_next, carry.w)
             return _StepCarry(t=t + 1, q=q, counts=counts, w=w, active=carry.active & ~over)
 
         def any_active(carry: _StepCarry) -> Array:
