@@ -17,9 +17,11 @@ from pathlib import Path
 
 import hydra
 import matplotlib
+import numpy as np
 from omegaconf import DictConfig
 
 from aquajax import config, io, pipeline, plots, report
+from aquajax.baselines import suite
 
 
 def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: Path, figures=True):
@@ -36,6 +38,9 @@ def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: 
         io.write_tables(where / "q_tables.npz", result)
         seed = io.best_seed(result)
         io.write_schedule(where / "schedule.csv", result, setup.reference, seed)
+        if result.baselines:
+            io.write_baselines(where / "baselines.json", result)
+            io.write_baseline_schedule(where / "baselines_schedule.csv", result, setup.reference)
         if figures:
             days = setup.reference.day
             plots.save(plots.growth_figure(result, days, seed), where / "growth.png")
@@ -58,9 +63,31 @@ def train_from_config(cfg: DictConfig, outdir: Path) -> list[dict]:
               f"episodes {row['episodes_mean']:.0f}  {row['point'] or ''}")
     if len(index) == 1:
         print(f"[aquajax] {index[0]['versus_paper']}")
+        if results[0].baselines:
+            print(comparison_table(results[0]))
     print(f"[aquajax] trained {info.runs} runs, {info.env_steps:.3g} env steps in {info.seconds:.1f} s; "
           f"outputs in {outdir}")
     return index
+
+
+def comparison_table(result: pipeline.PointResult) -> str:
+    """Q-learning beside every baseline that ran: MAPE, final weight, food, FCR, objective, seconds."""
+    lines = ["[aquajax] Q-learning beside the baselines (same reference, system and reward; objective = "
+             "undiscounted training reward, higher is better):",
+             f"  {'policy':<24}{'MAPE %':>16}{'final g':>10}{'food g':>9}{'FCR':>7}{'objective':>11}{'s':>6}"]
+    m = result.metrics
+    n = len(m["mape"])
+    lines.append(f"  {f'Q-learning ({n} seeds)':<24}{np.mean(m['mape']):>8.2f} +- {np.std(m['mape']):<5.2f}"
+                 f"{np.mean(m['final_weight']):>10.1f}{np.mean(m['total_food']):>9.1f}{np.mean(m['fcr']):>7.3f}"
+                 f"{np.mean(result.objective):>11.3f}{'':>6}")
+    for name, b in result.baselines.items():
+        bm = b.metrics
+        lines.append(f"  {suite.LABELS[name]:<24}{bm['mape']:>8.2f}{'':8}{bm['final_weight']:>10.1f}"
+                     f"{bm['total_food']:>9.1f}{bm['fcr']:>7.3f}{b.objective:>11.3f}{b.seconds:>6.1f}")
+    if result.dp_agreement is not None:
+        lines.append(f"  greedy actions equal to DP's on the states Q-learning visits: "
+                     f"{100 * np.mean(result.dp_agreement):.0f} % (mean over seeds)")
+    return "\n".join(lines)
 
 
 def _app(cfg: DictConfig) -> None:

@@ -20,6 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from aquajax import discretise, env, forcing, growth, reference, rewards, train
+from aquajax.baselines import control, farm, suite
 
 # Grid keys that are numeric pytree leaves (one compilation for the whole grid).
 GRID_KEYS = {
@@ -52,6 +53,7 @@ class Setup(NamedTuple):
     seeds: int
     seed: int
     harvest_at_last_bins: bool = False  # evaluation: harvest on reaching the last time and weight bin
+    baselines: suite.Options = suite.Options()  # baselines evaluated after training, and their settings
 
 
 def conf_dir() -> Path:
@@ -149,6 +151,47 @@ def _environment(sysc: dict, rewardc: dict, g: growth.GrowthParams, ref: referen
     return env_cfg, env_params
 
 
+def _baselines(cfg: Mapping) -> suite.Options:
+    """Baseline names (``baselines``) and settings (``baseline_options``), validated."""
+    names = cfg.get("baselines", list(suite.NAMES))
+    if names is None:
+        names = []
+    if isinstance(names, str) or not isinstance(names, (list, tuple)):
+        raise ValueError(f"baselines={names!r} must be a list, e.g. [oracle, dp] or [] for none")
+    o = cfg.get("baseline_options") or {}
+    d = suite.Options()
+
+    def num(key, default, integer=False):
+        return _number("baseline_options", key, o.get(key, default), integer=integer)
+
+    fine_range = o.get("fine_range", d.fine_range)
+    if not isinstance(fine_range, (list, tuple)) or len(fine_range) != 2:
+        raise ValueError(f"baseline_options.fine_range={fine_range!r} must be a pair [low, high]")
+    upper, percent = o.get("farm_upper_g"), o.get("farm_percent")
+    upper = farm.CHART_UPPER_G if upper is None else upper
+    percent = farm.CHART_PERCENT if percent is None else percent
+    upper, percent = farm.check_table(upper, percent)
+    temperature = o.get("tank_temperature")
+    options = suite.Options(
+        names=tuple(str(n) for n in names),
+        solver=control.SolverOptions(num("max_iter", d.solver.max_iter, True), num("tol", d.solver.tol),
+                                     num("restarts", d.solver.restarts, True)),
+        mpc_window=num("mpc_window", d.mpc_window, True),
+        mpc_solver=control.SolverOptions(num("mpc_max_iter", d.mpc_solver.max_iter, True),
+                                         num("mpc_tol", d.mpc_solver.tol), 1),
+        dp_weights_per_bin=num("dp_weights_per_bin", d.dp_weights_per_bin, True),
+        dp_tol=num("dp_tol", d.dp_tol),
+        fine_dw=num("fine_dw", d.fine_dw),
+        fine_range=tuple(_number("baseline_options", "fine_range", float(x)) for x in fine_range),
+        farm_upper_g=tuple(float(x) for x in upper),
+        farm_percent=tuple(float(x) for x in percent),
+        tank_temperature=None if temperature is None else _number("baseline_options", "tank_temperature",
+                                                                   temperature),
+    )
+    suite.check_options(options)
+    return options
+
+
 def resolve(cfg: Any) -> Setup:
     """Typed, validated settings from a configuration (DictConfig or nested dict)."""
     cfg = _to_dict(cfg)
@@ -214,6 +257,7 @@ def resolve(cfg: Any) -> Setup:
         seed=_number("", "seed", cfg.get("seed", 0), integer=True),
         harvest_at_last_bins=_flag("evaluate", "harvest_at_last_bins",
                                    (cfg.get("evaluate") or {}).get("harvest_at_last_bins", False)),
+        baselines=_baselines(cfg),
     )
     for point in grid_points(setup):  # validate every grid point before compiling
         p = apply_point(setup.params, point)
@@ -274,6 +318,7 @@ def describe(setup: Setup) -> dict[str, Any]:
         "episode_end": s.episode_end, "max_steps": s.max_steps, "stop_on": s.stop_on,
         "seeds": setup.seeds, "seed": setup.seed, "reference": setup.reference.name,
         "harvest_at_last_bins": setup.harvest_at_last_bins,
+        "baselines": list(setup.baselines.names),
         "agent": {k: float(v) for k, v in setup.params.agent._asdict().items()},
         "lam": float(setup.params.env.lam), "step_days": float(setup.params.env.step_days),
         "growth": {k: float(v) for k, v in setup.params.env.growth._asdict().items()},

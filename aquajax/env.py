@@ -149,7 +149,7 @@ def controls(action: Array, state: EnvState, params: EnvParams, config: EnvConfi
     if config.system == "tank":
         T = params.temperatures[action % config.n_temp]
     else:
-        T = _at(params.forcing.T, state.t)
+        T = exogenous_temperature(state, params)
     return f, T
 
 
@@ -163,8 +163,18 @@ def step(
     """
     del key
     f, T = controls(action, state, params, config)
-    DO = _at(params.forcing.DO, state.t)
-    UIA = _at(params.forcing.UIA, state.t)
+    return apply_controls(state, f, T, params, config)
+
+
+def apply_controls(
+    state: EnvState, f: Array, T: Array, params: EnvParams, config: EnvConfig
+) -> tuple[Obs, EnvState, Array, Array, StepInfo]:
+    """One decision step with a continuous feeding level ``f`` and temperature ``T`` (degC).
+
+    The step of :func:`step` for any control within bounds, not only grid
+    actions (the baselines optimise it). Differentiable in ``f`` and ``T``.
+    """
+    DO, UIA = water(state, params)
     w_next = growth.integrate(
         state.w, f, T, DO, UIA, params.growth, params.step_days, config.substeps, config.integrator
     )
@@ -180,6 +190,16 @@ def step(
     new_state = EnvState(w=w_next, t=t_next, feed=state.feed + ration)
     done = t_next >= config.horizon
     return observe(new_state, params), new_state, r, done, StepInfo(f=f, T=T, ration=ration, error=error)
+
+
+def water(state: EnvState, params: EnvParams) -> tuple[Array, Array]:
+    """Dissolved oxygen and un-ionised ammonia (mg/l) of the forcing profile on the state's step."""
+    return _at(params.forcing.DO, state.t), _at(params.forcing.UIA, state.t)
+
+
+def exogenous_temperature(state: EnvState, params: EnvParams) -> Array:
+    """Water temperature of the forcing profile on the state's step, degC."""
+    return _at(params.forcing.T, state.t)
 
 
 def make_params(

@@ -27,7 +27,8 @@ class Rollout(NamedTuple):
     f: Array  # (D - 1,), feeding level applied on each step
     T: Array  # (D - 1,), temperature on each step, degC
     ration: Array  # (D - 1,), feed given on each step, g per fish
-    action: Array  # (D - 1,), int32, action index
+    action: Array  # (D - 1,), int32, action index (-1 for controls off the action grid)
+    reward: Array  # (D - 1,), reward of each step (the training reward, undiscounted)
 
 
 def greedy_rollout(
@@ -39,19 +40,52 @@ def greedy_rollout(
     def body(state: env.EnvState, _):
         s = discretise.state_index(state.w, state.t, grid)
         action = jnp.argmax(table[s]).astype(jnp.int32)
-        _, nxt, _, _, info = env.step(None, state, action, params, config)
+        _, nxt, r, _, info = env.step(None, state, action, params, config)
         if harvest_at_last_bins:
             harvested = discretise.is_last_bins(state.w, state.t, grid)
             nxt = nxt._replace(w=jnp.where(harvested, state.w, nxt.w))
             info = info._replace(f=jnp.where(harvested, 0.0, info.f), ration=jnp.where(harvested, 0.0, info.ration))
-        return nxt, (nxt.w, info.f, info.T, info.ration, action)
+            r = jnp.where(harvested, 0.0, r)
+        return nxt, (nxt.w, info.f, info.T, info.ration, action, r)
 
     _, start = env.reset(None, params)
-    _, (w, f, T, ration, action) = jax.lax.scan(body, start, None, length=config.horizon)
+    _, (w, f, T, ration, action, r) = jax.lax.scan(body, start, None, length=config.horizon)
+    return _assemble(start, params, config, w, f, T, ration, action, r)
+
+
+def _assemble(start, params, config, w, f, T, ration, action, r) -> Rollout:
     w = jnp.concatenate([start.w[None], w])
     steps = jnp.arange(config.horizon + 1)
     w_ref = params.w_ref[jnp.minimum(steps, params.w_ref.shape[-1] - 1)]
-    return Rollout(w=w, w_ref=w_ref, f=f, T=T, ration=ration, action=action)
+    return Rollout(w=w, w_ref=w_ref, f=f, T=T, ration=ration, action=action, reward=r)
+
+
+def control_rollout(decide, carry, params: env.EnvParams, config: env.EnvConfig) -> tuple[Rollout, object]:
+    """Roll out a policy that sets continuous controls, for ``config.horizon`` steps.
+
+    Args:
+      decide: ``decide(carry, state) -> (carry, f, T)``, the feeding level and
+        temperature (degC) to apply in ``state`` (an :class:`env.EnvState`);
+        ``carry`` is the policy's own memory (e.g. a plan), or None.
+      carry: the policy's initial memory.
+      params, config: the environment the policy acts on.
+
+    Returns:
+      The rollout and the policy's final memory.
+    """
+
+    def body(loop, _):
+        memory, state = loop
+        memory, f, T = decide(memory, state)
+        if config.system == "cage":  # the water, not the policy, sets a cage's temperature
+            T = env.exogenous_temperature(state, params)
+        _, nxt, r, _, info = env.apply_controls(state, f, T, params, config)
+        return (memory, nxt), (nxt.w, info.f, info.T, info.ration, r)
+
+    _, start = env.reset(None, params)
+    (memory, _), (w, f, T, ration, r) = jax.lax.scan(body, (carry, start), None, length=config.horizon)
+    action = jnp.full(f.shape, -1, jnp.int32)
+    return _assemble(start, params, config, w, f, T, ration, action, r), memory
 
 
 def evaluate(

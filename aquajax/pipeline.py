@@ -12,6 +12,7 @@ import jax
 import numpy as np
 
 from aquajax import config, evaluate, train
+from aquajax.baselines import dp, suite
 from aquajax.evaluate import Rollout
 
 
@@ -23,6 +24,16 @@ class PointResult(NamedTuple):
     policy_changes: np.ndarray  # (seeds, N) states whose greedy action changed per episode (-1 after stop)
     rollout: Rollout  # leaves (seeds, ...): greedy evaluation
     metrics: dict  # name -> (seeds,) values (metrics.METRICS)
+    objective: np.ndarray  # (seeds,), undiscounted training reward of the greedy rollout
+    baselines: dict  # baseline name -> BaselineResult of this point (only those that ran)
+    dp_agreement: np.ndarray | None  # (seeds,), share of visited states where Q's greedy action is DP's
+
+
+class BaselineResult(NamedTuple):
+    rollout: Rollout  # one rollout (leaves unbatched)
+    metrics: dict  # name -> float (metrics.METRICS)
+    objective: float  # undiscounted sum of the training reward along the rollout
+    seconds: float  # wall time of this baseline for all points of the call, compilation included
 
 
 class RunInfo(NamedTuple):
@@ -33,7 +44,8 @@ class RunInfo(NamedTuple):
 
 
 def run(setup: config.Setup, progress: bool = True) -> tuple[list[PointResult], RunInfo]:
-    """Train every (grid point, seed) run together, then evaluate each table greedily."""
+    """Train every (grid point, seed) run together, evaluate each table greedily, and run the
+    baselines of ``setup.baselines`` for every grid point."""
     params, keys, points = config.batch(setup)
     static = setup.static
     result = train.fit(static, params, keys, progress=progress)
@@ -46,7 +58,16 @@ def run(setup: config.Setup, progress: bool = True) -> tuple[list[PointResult], 
     patience = np.asarray(params.agent.stop_patience)
     converged = (patience > 0) & (np.asarray(state.unchanged) >= patience)
     q = np.asarray(q)
-    out, n = [], setup.seeds
+    n = setup.seeds
+    first = jax.tree_util.tree_map(lambda x: x[::n], params)  # one entry per grid point
+    found = suite.run(setup.baselines, first.env, first.agent.gamma, static.env, static.grid,
+                      static.episode_end, static.max_steps) if setup.baselines.names else {}
+    agreement = None
+    if "dp" in found:
+        visited = jax.vmap(dp.visited_states, in_axes=(0, None))(rollouts, static.grid)
+        q_dp = np.repeat(found["dp"].extra["q"], n, axis=0)
+        agreement = np.asarray(jax.vmap(dp.greedy_agreement)(q, q_dp, visited))
+    out = []
     for i, point in enumerate(points):
         sl = slice(i * n, (i + 1) * n)
         out.append(PointResult(
@@ -57,8 +78,21 @@ def run(setup: config.Setup, progress: bool = True) -> tuple[list[PointResult], 
             policy_changes=result.policy_changes[sl],
             rollout=jax.tree_util.tree_map(lambda x, sl=sl: np.asarray(x)[sl], rollouts),
             metrics={k: np.asarray(v)[sl] for k, v in metrics.items()},
+            objective=np.asarray(rollouts.reward).sum(axis=-1)[sl],
+            baselines={name: _point_of(r, i) for name, r in found.items()},
+            dp_agreement=None if agreement is None else agreement[sl],
         ))
     steps_per_episode = static.max_steps * static.n_envs
     info = RunInfo(result.seconds, result.compile_seconds,
                    int(episodes.sum()) * steps_per_episode, len(episodes))
     return out, info
+
+
+def _point_of(result: suite.Result, i: int) -> BaselineResult:
+    """Point ``i`` of a batched baseline result."""
+    return BaselineResult(
+        rollout=jax.tree_util.tree_map(lambda x: np.asarray(x)[i], result.rollout),
+        metrics={k: float(v[i]) for k, v in result.metrics.items()},
+        objective=float(result.objective[i]),
+        seconds=result.seconds,
+    )

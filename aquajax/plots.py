@@ -7,6 +7,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from aquajax.baselines.suite import LABELS as BASELINE_LABELS
 from aquajax.pipeline import PointResult
 
 
@@ -21,14 +22,22 @@ def growth_figure(result: PointResult, days: np.ndarray, seed: int, title: str =
         ax.fill_between(days, r.w.min(0), r.w.max(0), color="C0", alpha=0.2,
                         label=f"range over {len(r.w)} seeds")
     ax.plot(days, r.w[seed], "C0", lw=1.5, label=f"greedy policy (seed {seed})")
+    for k, (name, b) in enumerate(result.baselines.items()):
+        style = dict(lw=1.0, alpha=0.8, color=f"C{(k + 2) % 10}")
+        ax.plot(days, b.rollout.w, **style, label=BASELINE_LABELS[name])
+        axes[1].plot(days[:-1], b.rollout.f, **style)
+        if b.rollout.T.std() > 0:
+            axes[2].plot(days[:-1], b.rollout.T, **style)
     ax.set_ylabel("weight (g)")
-    ax.legend(loc="upper left")
+    top = max(float(np.max(r.w_ref[seed])), float(np.max(r.w))) * 1.15
+    ax.set_ylim(0, top)  # a baseline that outgrows the reference (e.g. farm table) is cut at the top
+    ax.legend(loc="upper left", fontsize=7)
     mape = result.metrics["mape"][seed]
     ax.set_title(title or f"growth tracking, MAPE {mape:.2f} %")
-    axes[1].step(days[:-1], r.f[seed], where="post", color="C1")
+    axes[1].step(days[:-1], r.f[seed], where="post", color="C0")
     axes[1].set_ylabel("feeding level f")
     axes[1].set_ylim(0, 1.05)
-    axes[2].step(days[:-1], r.T[seed], where="post", color="C3")
+    axes[2].step(days[:-1], r.T[seed], where="post", color="C0")
     axes[2].set_ylabel("temperature (C)")
     axes[2].set_xlabel("day")
     fig.tight_layout()

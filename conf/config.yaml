@@ -49,6 +49,30 @@ grid: {}
 evaluate:
   harvest_at_last_bins: false  # greedy evaluation: hold the weight (no more feed) once the fish reaches the last time and weight bin, the authors' terminal rule
 
+# Baselines evaluated after training on the same reference, system, forcing and reward (README
+# "Baselines"); [] for none, e.g. baselines=[oracle,dp]. Each writes its row of baselines.json.
+#   oracle     open-loop optimal schedule (L-BFGS through the growth model): the upper bound
+#   mpc        model predictive control, re-planning every day from the measured weight
+#   dp         value iteration on the learner's own (weight bin, time bin) MDP: what a table can do
+#   dp_fine    backward induction on a fine weight grid, same actions: the best feedback policy
+#   farm_table a printed feeding table (% of body weight per day by weight class)
+#   constant   the constant feeding level that reaches the reference's final weight
+baselines: [oracle, mpc, dp, dp_fine, farm_table, constant]
+baseline_options:
+  max_iter: 500            # oracle: L-BFGS iterations per start
+  tol: 1.0e-5              # oracle: stop once the gradient norm (logit space) is below this
+  restarts: 5              # oracle: successive L-BFGS starts, each from the last solution
+  mpc_window: 56           # MPC: days planned ahead every day (two 28-day sampling intervals)
+  mpc_max_iter: 50         # MPC: L-BFGS iterations per day, warm-started from yesterday's plan
+  mpc_tol: 1.0e-4
+  dp_weights_per_bin: 16   # table DP: representative weights per weight bin (x every day of the time bin)
+  dp_tol: 1.0e-6           # table DP: fixed-point tolerance per time bin
+  fine_dw: 0.25            # fine DP: weight grid spacing, g
+  fine_range: [0.5, 1.5]   # fine DP: grid from 0.5 x the smallest to 1.5 x the largest reference weight
+  farm_upper_g: null       # farm table: upper edge of each weight class, g; null = the built-in chart
+  farm_percent: null       # farm table: ration of each class, % of body weight per day
+  tank_temperature: null   # farm table and constant ration in tanks: degC; null = Topt within the tank's range
+
 output:
   figures: true            # write growth.png and policy_improvement.png
   progress: true           # progress line on stderr between chunks

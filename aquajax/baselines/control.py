@@ -1,0 +1,175 @@
+"""Model-based optimal control through the growth model: the open-loop oracle and MPC.
+
+Both maximise the learner's own reward (same kind, lambda and timing), summed
+over the days without discounting, by L-BFGS (optax) on unconstrained logits z
+mapped into the action bounds by a sigmoid:
+
+    f = f_lo + (f_hi - f_lo) * sigmoid(z_f),   T = T_lo + (T_hi - T_lo) * sigmoid(z_T)
+
+with [f_lo, f_hi] the range of the feeding grid and [T_lo, T_hi] that of the
+tank's temperature grid (a cage's temperature is the water's). A solve stops
+when the gradient norm in z falls below ``tol`` or after ``max_iter`` L-BFGS
+iterations, and starts again from its solution ``restarts`` times.
+
+- **oracle**: the daily schedule over the whole culture period from the
+  stocking weight; it sees the model, so no policy of the same bounds can
+  collect more reward undisturbed.
+- **mpc**: each day, from the weight measured that day, re-plan the next
+  ``window`` days (warm-started from yesterday's plan shifted by one day) and
+  apply the first; the planner uses the nominal model, the plant may differ.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optax
+import optax.tree_utils as otu
+
+from aquajax import env, evaluate, growth
+from aquajax.evaluate import Rollout
+
+Array = jax.Array
+
+
+class SolverOptions(NamedTuple):
+    """Stopping rule of one L-BFGS solve (static)."""
+
+    max_iter: int = 500  # L-BFGS iterations at most, per start
+    tol: float = 1e-5  # stop once the gradient norm in logit space is below this
+    restarts: int = 1  # solves in a row, each from the last one's solution with a fresh L-BFGS memory
+
+
+class Plan(NamedTuple):
+    rollout: Rollout  # the schedule applied to the plant
+    objective: Array  # (), undiscounted sum of rewards of the rollout
+    iterations: Array  # (), L-BFGS iterations (oracle) or their total over the days (MPC)
+
+
+def controls_from_logits(z: Array, state: env.EnvState, params: env.EnvParams, config: env.EnvConfig):
+    """Feeding level and temperature (degC) from logits ``z`` (2,) within the action bounds."""
+    f_lo, f_hi = params.feed_levels[0], params.feed_levels[-1]
+    f = f_lo + (f_hi - f_lo) * jax.nn.sigmoid(z[0])
+    if config.system == "tank":
+        T_lo, T_hi = params.temperatures[0], params.temperatures[-1]
+        T = T_lo + (T_hi - T_lo) * jax.nn.sigmoid(z[1])
+    else:
+        T = env.exogenous_temperature(state, params)
+    return f, T
+
+
+def plan_return(z: Array, state: env.EnvState, params: env.EnvParams, config: env.EnvConfig) -> Array:
+    """Undiscounted reward of applying logits ``z`` (L, 2) from ``state`` for L days (days past
+    the culture period count nothing)."""
+
+    def day(s: env.EnvState, z_t: Array):
+        f, T = controls_from_logits(z_t, s, params, config)
+        _, nxt, r, _, _ = env.apply_controls(s, f, T, params, config)
+        return nxt, jnp.where(s.t < config.horizon, r, 0.0)
+
+    _, r = jax.lax.scan(day, state, z)
+    return jnp.sum(r)
+
+
+def minimise(loss, z0: Array, options: SolverOptions) -> tuple[Array, Array]:
+    """L-BFGS (optax, zoom line search) on ``loss`` from ``z0``, ``options.restarts`` times in a row
+    (a restart drops curvature pairs that float32 rounding has spoilt); returns (z, total iterations)."""
+
+    def again(_, carry):
+        z, total = carry
+        z, iterations = _lbfgs(loss, z, options)
+        return z, total + iterations
+
+    return jax.lax.fori_loop(0, options.restarts, again, (z0, jnp.zeros((), jnp.int32)))
+
+
+def _lbfgs(loss, z0: Array, options: SolverOptions) -> tuple[Array, Array]:
+    opt = optax.lbfgs()
+    value_and_grad = optax.value_and_grad_from_state(loss)
+
+    def step(carry):
+        z, state = carry
+        value, grad = value_and_grad(z, state=state)
+        updates, state = opt.update(grad, state, z, value=value, grad=grad, value_fn=loss)
+        return optax.apply_updates(z, updates), state
+
+    def going_on(carry):
+        _, state = carry
+        count = otu.tree_get(state, "count")
+        norm = otu.tree_l2_norm(otu.tree_get(state, "grad"))
+        return (count == 0) | ((count < options.max_iter) & (norm >= options.tol))
+
+    z, state = jax.lax.while_loop(going_on, step, (z0, opt.init(z0)))
+    return z, otu.tree_get(state, "count")
+
+
+def _logit(x: Array, lo: Array, hi: Array) -> Array:
+    u = jnp.clip((x - lo) / (hi - lo), 1e-4, 1 - 1e-4)
+    return jnp.log(u) - jnp.log1p(-u)
+
+
+def tracking_guess(params: env.EnvParams, config: env.EnvConfig) -> Array:
+    """Logits (H, 2) of the schedule that would put the fish on the reference every day: from
+    w^d_t, the feeding level whose Euler step reaches w^d_{t+1} (within bounds), at the
+    temperature nearest Topt. The oracle starts from it."""
+    g = params.growth
+    t = jnp.arange(config.horizon)
+    w, target = params.w_ref[t], params.w_ref[jnp.minimum(t + 1, params.w_ref.shape[0] - 1)]
+    state = env.EnvState(w=w, t=t, feed=jnp.zeros_like(w))
+    if config.system == "tank":
+        T = jnp.clip(g.Topt, params.temperatures[0], params.temperatures[-1]) * jnp.ones_like(w)
+    else:
+        T = env.exogenous_temperature(state, params)
+    DO, UIA = env.water(state, params)
+    gain_per_f = growth.psi(1.0, T, DO, g) * growth.v(UIA, g) * w**g.m
+    f = (target - w + params.step_days * growth.k(T, g) * w**g.n) / (params.step_days * gain_per_f)
+    f_lo, f_hi = params.feed_levels[0], params.feed_levels[-1]
+    z_f = _logit(jnp.clip(f, f_lo, f_hi), f_lo, f_hi)
+    z_T = _logit(T, params.temperatures[0], params.temperatures[-1]) if config.system == "tank" else 0 * T
+    return jnp.stack([z_f, z_T], axis=-1).astype(jnp.float32)
+
+
+def oracle(params: env.EnvParams, config: env.EnvConfig, options: SolverOptions = SolverOptions()) -> Plan:
+    """The open-loop schedule that maximises the undiscounted reward of the culture period."""
+    _, start = env.reset(None, params)
+    z0 = tracking_guess(params, config)
+    z, iterations = minimise(lambda z: -plan_return(z, start, params, config), z0, options)
+
+    def follow(memory, state):
+        f, T = controls_from_logits(z[state.t], state, params, config)
+        return memory, f, T
+
+    rollout, _ = evaluate.control_rollout(follow, None, params, config)
+    return Plan(rollout, jnp.sum(rollout.reward), iterations)
+
+
+def mpc(
+    params: env.EnvParams,
+    config: env.EnvConfig,
+    window: int,
+    options: SolverOptions = SolverOptions(),
+    plant: env.EnvParams | None = None,
+) -> Plan:
+    """Model predictive control: re-plan ``window`` days every day from the measured weight.
+
+    Args:
+      params: the nominal model the planner optimises.
+      config: the environment.
+      window: days planned ahead (static; the culture period's remaining days when larger).
+      options: stopping rule of each day's solve.
+      plant: the system the plan is applied to (default: the nominal model itself).
+    """
+    plant = params if plant is None else plant
+    z0 = jnp.zeros((window, 2), jnp.float32)
+
+    def decide(memory, state):
+        z_warm, total = memory
+        z, iterations = minimise(lambda z: -plan_return(z, state, params, config), z_warm, options)
+        f, T = controls_from_logits(z[0], state, params, config)
+        shifted = jnp.concatenate([z[1:], z[-1:]])
+        return (shifted, total + iterations), f, T
+
+    rollout, (_, iterations) = evaluate.control_rollout(decide, (z0, jnp.zeros((), jnp.int32)), plant, config)
+    return Plan(rollout, jnp.sum(rollout.reward), iterations)
