@@ -75,6 +75,7 @@ class Row(NamedTuple):
     key: tuple  # values of the table's keys
     ours: dict  # column -> {"mean", "std", "per_seed"}
     paper: dict | None  # column -> value, or None when the paper has no such row
+    baselines: dict = {}  # baseline name -> {metric: value} (baselines.json), empty when none ran
 
 
 def _key_of(settings: dict, name: str):
@@ -102,10 +103,13 @@ def _settings_of(metrics: dict) -> dict:
 
 
 def collect(root: Path) -> list[tuple[dict, dict]]:
-    """(settings, metrics) of every metrics.json below ``root``."""
+    """(settings, metrics) of every metrics.json below ``root``; the baselines.json beside it, if
+    any, is under the metrics' key "baselines"."""
     out = []
     for path in sorted(Path(root).rglob("metrics.json")):
         metrics = json.loads(path.read_text())
+        beside = path.with_name("baselines.json")
+        metrics["baselines"] = json.loads(beside.read_text())["baselines"] if beside.is_file() else {}
         out.append((_settings_of(metrics), metrics))
     return out
 
@@ -116,7 +120,7 @@ def build_rows(table: str, found: list[tuple[dict, dict]]) -> list[Row]:
     rows = []
     for settings, metrics in found:
         key = tuple(_norm(_key_of(settings, k)) for k in spec["keys"])
-        rows.append(Row(key, {c: metrics[c] for c in COLUMNS}, paper.get(key)))
+        rows.append(Row(key, {c: metrics[c] for c in COLUMNS}, paper.get(key), metrics.get("baselines", {})))
     order = list(paper)
     rows.sort(key=lambda r: order.index(r.key) if r.key in order else len(order))
     return rows
@@ -251,6 +255,7 @@ def render(table: str, rows: list[Row], title: str) -> tuple[str, list[list[str]
                           + [f"{r.ours[c]['mean']:.6g}" for c in COLUMNS]
                           + [f"{r.ours[c]['std']:.6g}" for c in COLUMNS]
                           + [f"{r.paper[c]}" if r.paper else "" for c in COLUMNS])
+    md += _baseline_table(keys, rows)
     md += ["", "## The paper's conclusions", ""]
     for conclusion in CONCLUSIONS[table]:
         verdict, evidence = conclusion.test(rows)
@@ -258,6 +263,30 @@ def render(table: str, rows: list[Row], title: str) -> tuple[str, list[list[str]
     header = (list(keys) + [f"{c}_mean" for c in COLUMNS] + [f"{c}_std" for c in COLUMNS]
               + [f"{c}_paper" for c in COLUMNS])
     return "\n".join(md) + "\n", [header] + table_rows
+
+
+BASELINE_COLUMNS = ("oracle", "mpc", "dp", "dp_fine", "farm_table", "constant")
+
+
+def _baseline_table(keys: tuple, rows: list[Row]) -> list[str]:
+    """Markdown lines: MAPE of Q-learning beside each baseline, and its gap to the oracle and to DP."""
+    present = [b for b in BASELINE_COLUMNS if any(b in r.baselines for r in rows)]
+    if not present:
+        return []
+    heads = {"oracle": "oracle", "mpc": "MPC", "dp": "DP", "dp_fine": "DP fine", "farm_table": "farm table",
+             "constant": "constant"}
+    md = ["", "## Baselines (MAPE %, same reference, system and reward)", "",
+          "Gap = Q-learning's mean MAPE minus the baseline's, in percentage points.", "",
+          "| " + " | ".join(keys) + " | Q-learning | " + " | ".join(heads[b] for b in present)
+          + " | gap to oracle | gap to DP |",
+          "|" + "---|" * (len(keys) + len(present) + 3)]
+    for r in rows:
+        q = r.ours["mape"]["mean"]
+        cells = [f"{r.baselines[b]['mape']:.2f}" if b in r.baselines else "-" for b in present]
+        gaps = [f"{q - r.baselines[b]['mape']:+.2f}" if b in r.baselines else "-" for b in ("oracle", "dp")]
+        md.append("| " + " | ".join(str(k) for k in r.key) + f" | {q:.2f} +- {r.ours['mape']['std']:.2f} | "
+                  + " | ".join(cells) + " | " + " | ".join(gaps) + " |")
+    return md
 
 
 def _seeds(rows: list[Row]) -> str:

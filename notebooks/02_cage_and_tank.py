@@ -37,7 +37,7 @@ mdp = os.environ.get("AQUAJAX_NB_MDP", "tracking")
 def train_and_plot(system: str):
     """Train the paper's figure experiment for ``system`` and draw its two figures."""
     overrides = [f"+experiment=paper_fig{5 if system == 'cage' else 6}_{system}", f"mdp={mdp}",
-                 f"train.seeds={seeds}", "output.progress=false"]
+                 f"train.seeds={seeds}", "output.progress=false", "baselines=[]"]  # baselines: notebook 04
     if episodes:
         overrides.append(f"train.episodes={episodes}")
     setup = config.resolve(config.compose(overrides))

@@ -46,7 +46,7 @@ if episodes or not all((root / t / mdp).is_dir() for t in tables):
         subprocess.run(
             [sys.executable, "-m", "aquajax.cli", f"+experiment={table}", f"mdp={mdp}",
              f"train.episodes={episodes or 30000}", f"train.seeds={seeds}", "output.figures=false",
-             "output.progress=false", f"{where}={out}"],
+             "output.progress=false", "baselines=[]", f"{where}={out}"],
             check=True, capture_output=True,
         )
 print("runs from", root)

@@ -10,6 +10,7 @@ import pytest
 from aquajax import config
 
 TINY = ["train.episodes=20", "train.seeds=2", "train.chunk=10", "output.progress=false"]
+NO_BASELINES = ["baselines=[]"]
 
 
 def _compose(overrides):
@@ -153,7 +154,8 @@ def test_cli_end_to_end_writes_every_output(tmp_path):
     proc = _cli(TINY + [f"hydra.run.dir={out}", f"reference.path={ref}", "discretise.w_max=100"],
                 cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    for name in ("metrics.json", "q_tables.npz", "schedule.csv", "growth.png", "policy_improvement.png"):
+    for name in ("metrics.json", "q_tables.npz", "schedule.csv", "growth.png", "policy_improvement.png",
+                 "baselines.json", "baselines_schedule.csv"):
         assert (out / name).is_file(), name
     metrics = json.loads((out / "metrics.json").read_text())
     for name in ("mape", "mae", "rmse", "total_food", "final_weight", "fcr", "episodes"):
@@ -167,6 +169,46 @@ def test_cli_end_to_end_writes_every_output(tmp_path):
     assert tables["q"].shape[0] == 2
     assert tables["policy_changes"].shape == (2, 20)
     assert "outputs in" in proc.stdout
+    assert "oracle (open loop)" in proc.stdout and "Q-learning (2 seeds)" in proc.stdout
+    header = (out / "baselines_schedule.csv").read_text().splitlines()[0].split(",")
+    assert header[:5] == ["day", "reference_weight_g", "oracle_weight_g", "oracle_feeding_level",
+                          "oracle_temperature_C"]
+
+
+@pytest.mark.parametrize("system", ["cage", "tank"])
+def test_baselines_json_has_every_promised_field(tmp_path, system):
+    out = tmp_path / "run"
+    proc = _cli(TINY + [f"system={system}", f"hydra.run.dir={out}", "reference.last_day=41",
+                        "discretise.w_max=60", "output.figures=false"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    payload = json.loads((out / "baselines.json").read_text())
+    assert list(payload["baselines"]) == ["oracle", "mpc", "dp", "dp_fine", "farm_table", "constant"]
+    fields = {"mape", "mape_ref", "mae", "rmse", "total_food", "final_weight", "fcr", "objective", "seconds"}
+    for name, row in payload["baselines"].items():
+        assert set(row) == fields, name
+        assert all(np.isfinite(v) for v in row.values()), name
+    assert set(payload["q_learning_mean"]) == fields - {"seconds"}
+    assert 0 <= payload["dp_agreement_mean"] <= 1
+    oracle = payload["baselines"]["oracle"]["objective"]
+    assert all(row["objective"] <= oracle + 1e-4 * abs(oracle) for row in payload["baselines"].values())
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert len(metrics["objective"]["per_seed"]) == 2 and len(metrics["dp_agreement"]["per_seed"]) == 2
+
+
+def test_a_baseline_switched_off_is_absent(tmp_path):
+    out = tmp_path / "run"
+    proc = _cli(TINY + [f"hydra.run.dir={out}", "reference.last_day=41", "discretise.w_max=60",
+                        "output.figures=false", "baselines=[oracle,farm_table]"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    payload = json.loads((out / "baselines.json").read_text())
+    assert list(payload["baselines"]) == ["oracle", "farm_table"]
+    assert "dp_agreement_mean" not in payload
+    assert "dp_agreement" not in json.loads((out / "metrics.json").read_text())
+    none = tmp_path / "none"
+    proc = _cli(TINY + NO_BASELINES + [f"hydra.run.dir={none}", "reference.last_day=41", "discretise.w_max=60",
+                                       "output.figures=false"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert not (none / "baselines.json").exists() and not (none / "baselines_schedule.csv").exists()
 
 
 def test_cli_bad_input_fails_cleanly(tmp_path):
@@ -179,7 +221,7 @@ def test_cli_bad_input_fails_cleanly(tmp_path):
 
 
 def test_cli_runs_from_any_directory_and_sweeps(tmp_path):
-    proc = _cli(["-m", *TINY, "train.episodes=10", "reward=l2,l1", "output.figures=false",
+    proc = _cli(["-m", *TINY, *NO_BASELINES, "train.episodes=10", "reward=l2,l1", "output.figures=false",
                  f"hydra.sweep.dir={tmp_path / 'sweep'}"], cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     for job in ("0", "1"):
@@ -188,7 +230,7 @@ def test_cli_runs_from_any_directory_and_sweeps(tmp_path):
 
 
 def test_cli_sweep_with_the_joblib_launcher_preset(tmp_path):
-    proc = _cli(["-m", "hydra/launcher=joblib_2cores", *TINY, "train.episodes=10", "agent.alpha=0.1,0.5",
+    proc = _cli(["-m", "hydra/launcher=joblib_2cores", *TINY, *NO_BASELINES, "train.episodes=10", "agent.alpha=0.1,0.5",
                  "output.figures=false", f"hydra.sweep.dir={tmp_path / 'sweep'}"], cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     alphas = sorted(json.loads((tmp_path / "sweep" / job / "metrics.json").read_text())["settings"]["agent"]["alpha"]

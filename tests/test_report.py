@@ -52,3 +52,14 @@ def test_paper_comparison_line():
     line = report.paper_comparison({"system": "tank", "dw": 10.0, "dt": 7, "reward": "l2"}, summary)
     assert "paper Table 4 (dw 10, dt 7, l2): MAPE % 4.86" in line
     assert "no numbers for cages" in report.paper_comparison({"system": "cage"}, summary)
+
+
+def test_report_puts_baselines_beside_each_row(tmp_path):
+    _write(tmp_path, "point_000", 3000.0, [100.0, 110.0, 105.0], [5.0, 5.2, 4.8])
+    _write(tmp_path, "point_001", 6000.0, [80.0, 85.0, 82.0], [6.0, 6.0, 6.0])
+    baselines = {"oracle": {"mape": 0.75}, "dp": {"mape": 5.5}, "farm_table": {"mape": 81.4}}
+    (tmp_path / "point_000" / "baselines.json").write_text(json.dumps({"baselines": baselines}))
+    text = report.write_report(tmp_path).read_text()
+    assert "| t_eps | Q-learning | oracle | DP | farm table | gap to oracle | gap to DP |" in text
+    assert "| 3000 | 5.00 +- 0.10 | 0.75 | 5.50 | 81.40 | +4.25 | -0.50 |" in text
+    assert "| 6000 | 6.00 +- 0.10 | - | - | - | - | - |" in text  # a run without baselines.json

@@ -98,7 +98,7 @@ def _lbfgs(loss, z0: Array, options: SolverOptions) -> tuple[Array, Array]:
     def going_on(carry):
         _, state = carry
         count = otu.tree_get(state, "count")
-        norm = otu.tree_l2_norm(otu.tree_get(state, "grad"))
+        norm = otu.tree_norm(otu.tree_get(state, "grad"))
         return (count == 0) | ((count < options.max_iter) & (norm >= options.tol))
 
     z, state = jax.lax.while_loop(going_on, step, (z0, opt.init(z0)))

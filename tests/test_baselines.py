@@ -1,0 +1,190 @@
+"""Baselines: the oracle against scipy and a hand-derived case, MPC = oracle, DP optimality,
+the farm table's mapping, and the ordering every baseline must respect."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from aquajax import config, discretise, env, evaluate, forcing, growth, qlearning, reference
+from aquajax.baselines import control, dp, farm, suite
+
+P = growth.preset("thailand")
+SHORT = reference.thailand(1, 31)  # 30 decision days
+EXACT = control.SolverOptions(500, 1e-6, 3)
+
+
+def _cage(w_ref=SHORT.weight, lam=0.1, timing="next", n_feed=6):
+    cfg = env.EnvConfig("cage", n_feed, 1, len(w_ref) - 1, reward_timing=timing)
+    params = env.make_params(P, w_ref, forcing.constant(len(w_ref)), env.feed_grid(n_feed), lam=lam)
+    return params, cfg
+
+
+def _numpy_return(f, w_ref, lam):
+    """Undiscounted L2 reward (error after the step) of schedule ``f`` under a daily Euler step, float64."""
+    p = P
+    tau = np.exp(-p.kappa * ((p.Topt - 29.7) / (p.Topt - p.Tmin)) ** 4)  # T = 29.7 = Topt: tau = 1
+    k = p.kmin * np.exp(p.j * (29.7 - p.Tmin))
+    w, total = float(w_ref[0]), 0.0
+    for t, f_t in enumerate(f):
+        w = w + p.h * p.rho * f_t * p.b * (1 - p.a) * tau * w**p.m - k * w**p.n
+        e = (w - w_ref[t + 1]) / w_ref[t + 1]
+        total -= e**2 + lam * f_t**2
+    return total
+
+
+def test_oracle_agrees_with_scipy_on_a_short_horizon():
+    params, cfg = _cage()
+    plan = jax.jit(lambda p: control.oracle(p, cfg, EXACT))(params)
+    w_ref = np.asarray(SHORT.weight, float)
+    res = minimize(lambda f: -_numpy_return(f, w_ref, 0.1), np.full(30, 0.5), method="L-BFGS-B",
+                   bounds=[(0.01, 1.0)] * 30, options={"ftol": 1e-14, "gtol": 1e-10, "maxiter": 5000})
+    assert res.success
+    np.testing.assert_allclose(float(plan.objective), -res.fun, rtol=1e-4)
+    np.testing.assert_allclose(np.asarray(plan.rollout.f), res.x, atol=0.02)
+    # The jax objective of scipy's schedule is the numpy one (same model, same reward).
+    assert _numpy_return(np.asarray(plan.rollout.f, float), w_ref, 0.1) == pytest.approx(float(plan.objective),
+                                                                                          rel=1e-4)
+
+
+def test_oracle_recovers_a_reachable_reference_exactly():
+    """Hand-derived: with no feed penalty and a reference grown at f = 0.5, feeding 0.5 every day
+    tracks it exactly (objective 0), and nothing else does."""
+    w = [6.0]
+    for _ in range(30):
+        w.append(float(growth.integrate(w[-1], 0.5, 29.7, 5.0, 0.0, P)))
+    params, cfg = _cage(np.asarray(w, np.float32), lam=0.0)
+    plan = control.oracle(params, cfg, EXACT)
+    np.testing.assert_allclose(np.asarray(plan.rollout.f), 0.5, atol=2e-3)
+    assert float(plan.objective) > -1e-7
+
+
+def test_mpc_over_the_whole_period_is_the_oracle():
+    params, cfg = _cage()
+    oracle = control.oracle(params, cfg, EXACT)
+    mpc = control.mpc(params, cfg, cfg.horizon, control.SolverOptions(100, 1e-6, 1))
+    np.testing.assert_allclose(np.asarray(mpc.rollout.w), np.asarray(oracle.rollout.w), atol=0.02)
+    np.testing.assert_allclose(float(mpc.objective), float(oracle.objective), rtol=1e-4)
+    # A one-day window is greedy: it cannot see that today's feed is tomorrow's weight... and does worse.
+    myopic = control.mpc(params, cfg, 1, control.SolverOptions(50, 1e-6, 1))
+    assert float(myopic.objective) < float(oracle.objective)
+
+
+def _table_setup(n_steps=56, dw=10.0, dt=7, gamma=1.0):
+    ref = reference.thailand(1, n_steps + 1)
+    params, cfg = _cage(ref.weight)
+    grid = discretise.make(dw, dt, ref.w0, float(ref.weight[-1]) + 5, cfg.horizon)
+    return params, cfg, grid, jnp.float32(gamma)
+
+
+def _plain_value_iteration(model: dp.TableModel, gamma, n_wbins, sweeps=2000):
+    """Value iteration over all states at once (no time-bin ordering), float64 numpy."""
+    r, nw, same, go = (np.asarray(x, float) for x in (model.reward, model.next_wbin, model.same_tbin,
+                                                        model.carry_on))
+    nw = nw.astype(int)
+    weight = np.asarray(model.weight, float)[:, :, None, :]
+    n_tbins = r.shape[0]
+    v = np.zeros((n_tbins, n_wbins))
+    tb = np.arange(n_tbins)[:, None, None, None]
+    nxt_tb = np.minimum(tb + (1 - same).astype(int), n_tbins - 1)
+    for _ in range(sweeps):
+        q = np.sum(weight * (r + gamma * go * v[nxt_tb, nw]), -1) / np.maximum(weight.sum(-1), 1)
+        v = q.max(-1)
+    return q
+
+
+@pytest.mark.parametrize("gamma", [1.0, 0.8])
+def test_table_dp_solves_the_sampled_mdp(gamma):
+    params, cfg, grid, g = _table_setup(gamma=gamma)
+    model = dp.table_model(params, cfg, grid, weights_per_bin=4)
+    chex_shape = (grid.n_tbins, grid.n_wbins, cfg.n_actions, 4 * grid.dt)
+    assert model.reward.shape == chex_shape and model.weight.shape == chex_shape[:2] + chex_shape[3:]
+    solution = dp.solve_table(model, g, tol=1e-7)
+    assert solution.q.shape == (grid.n_states, cfg.n_actions)
+    plain = _plain_value_iteration(model, gamma, grid.n_wbins)
+    np.testing.assert_allclose(np.asarray(solution.q), plain.reshape(solution.q.shape), rtol=1e-5, atol=1e-4)
+
+
+def test_dp_value_bounds_every_table_policy():
+    params, cfg, grid, g = _table_setup()
+    model = dp.table_model(params, cfg, grid, weights_per_bin=4)
+    v_star = np.asarray(jnp.max(dp.solve_table(model, g).q, axis=-1))
+    keys = jax.random.split(jax.random.PRNGKey(0), 5)
+    for key in keys:  # random tables' greedy policies, as a learner might end with
+        policy = qlearning.greedy_policy(jax.random.normal(key, (grid.n_states, cfg.n_actions)))
+        v = np.asarray(dp.table_policy_value(model, policy, g))
+        assert np.all(v <= v_star + 1e-4)
+        assert np.any(v < v_star - 1e-2)
+
+
+def test_fine_dp_beats_every_constant_action_and_the_table_dp():
+    params, cfg, grid, g = _table_setup()
+    w_grid = dp.fine_grid(params.w_ref, 0.25, 0.5, 1.5)
+    fine = dp.fine_rollout(dp.solve_fine(params, cfg, w_grid), params, cfg)
+    best = float(fine.reward.sum())
+    for a in range(cfg.n_actions):
+        q = jnp.zeros((grid.n_states, cfg.n_actions)).at[:, a].set(1.0)
+        assert float(evaluate.greedy_rollout(q, params, cfg, grid).reward.sum()) <= best + 1e-4
+    table = dp.solve_table(dp.table_model(params, cfg, grid, 8), g)
+    assert float(evaluate.greedy_rollout(table.q, params, cfg, grid).reward.sum()) <= best + 1e-4
+
+
+def test_farm_table_maps_rations_to_feeding_levels():
+    params, cfg = _cage()
+    upper, percent = (jnp.asarray(x) for x in farm.check_table(farm.CHART_UPPER_G, farm.CHART_PERCENT))
+    level = lambda w: float(farm.table_level(jnp.float32(w), upper, percent, params))  # noqa: E731
+    assert level(6.0) == 1.0  # 10 %/day > the model's 3 %: clipped at the largest level
+    assert level(500.0) == pytest.approx(2.5 / 3.0, rel=1e-6)
+    assert level(5000.0) == pytest.approx(2.0 / 3.0, rel=1e-6)  # beyond the chart: its last rate
+    low = env.make_params(P, SHORT.weight, forcing.constant(1), np.array([0.01, 0.5], np.float32))
+    assert float(farm.table_level(jnp.float32(500.0), upper, percent, low)) == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="increasing"):
+        farm.check_table([5.0, 2.0], [3.0, 2.0])
+    with pytest.raises(ValueError, match="as many class edges"):
+        farm.check_table([5.0, 9.0], [3.0])
+
+
+def test_constant_ration_reaches_the_final_weight():
+    params, cfg = _cage(reference.thailand(1, 121).weight)
+    T = farm.tank_temperature(params)
+    f = farm.constant_level(params, cfg, T)
+    rollout = farm.constant_rollout(params, cfg, f, T)
+    assert float(rollout.w[-1]) == pytest.approx(float(params.w_ref[-1]), abs=0.01)
+    np.testing.assert_allclose(np.asarray(rollout.f), float(f))
+
+
+def test_suite_ordering_on_a_trained_run():
+    """The oracle collects at least the reward of every Q-learning greedy policy and of every other
+    baseline (undiscounted, same reward); the fine DP at least that of the table DP."""
+    from aquajax import pipeline
+
+    setup = config.resolve(config.compose(["reference.last_day=57", "train.episodes=300", "train.seeds=3",
+                                           "train.chunk=100", "discretise.w_max=80"]))
+    (result,), _ = pipeline.run(setup, progress=False)
+    oracle = result.baselines["oracle"].objective
+    slack = 1e-4 * abs(oracle)
+    assert set(result.baselines) == set(suite.NAMES)
+    assert np.all(result.objective <= oracle + slack)
+    for name, b in result.baselines.items():
+        assert b.objective <= oracle + slack, name
+        assert b.rollout.w.shape == (57,) and np.isfinite(b.metrics["mape"])
+    assert result.baselines["dp_fine"].objective >= result.baselines["dp"].objective - slack
+    assert result.dp_agreement.shape == (3,) and np.all((0 <= result.dp_agreement) & (result.dp_agreement <= 1))
+
+
+@pytest.mark.parametrize(
+    "override, match",
+    [
+        ("baselines=[oracle,orcale]", "unknown baseline"),
+        ("baselines=[dp,dp]", "twice"),
+        ("baselines=oracle", "must be a list"),
+        ("baseline_options.mpc_window=0", "mpc_window=0"),
+        ("baseline_options.tol=-1", "tol=-1"),
+        ("baseline_options.fine_range=[1.2,1.5]", "fine_range"),
+        ("baseline_options.farm_percent=[3,2]", "as many class edges"),
+    ],
+)
+def test_bad_baseline_options(override, match):
+    with pytest.raises(ValueError, match=match):
+        config.resolve(config.compose([override]))
