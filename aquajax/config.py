@@ -181,6 +181,7 @@ def _baselines(cfg: Mapping) -> suite.Options:
                                          num("mpc_tol", d.mpc_solver.tol), 1),
         dp_weights_per_bin=num("dp_weights_per_bin", d.dp_weights_per_bin, True),
         dp_tol=num("dp_tol", d.dp_tol),
+        search_sweeps=num("search_sweeps", d.search_sweeps, True),
         fine_dw=num("fine_dw", d.fine_dw),
         fine_range=tuple(_number("baseline_options", "fine_range", float(x)) for x in fine_range),
         farm_upper_g=tuple(float(x) for x in upper),

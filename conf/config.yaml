@@ -5,7 +5,7 @@ defaults:
   - system: cage
   - growth: thailand
   - reward: l2
-  - mdp: tracking          # tracking | literal | authors_code: see README "Reproducing the paper"
+  - mdp: tuned             # tuned | tracking | literal | authors_code: see README "Reproducing the paper"
 
 experiment: null           # name of the experiment (set by conf/experiment/*.yaml)
 mdp_name: null             # set by the mdp preset (conf/mdp/*.yaml), recorded in the outputs
@@ -53,11 +53,12 @@ evaluate:
 # "Baselines"); [] for none, e.g. baselines=[oracle,dp]. Each writes its row of baselines.json.
 #   oracle     open-loop optimal schedule (L-BFGS through the growth model): the upper bound
 #   mpc        model predictive control, re-planning every day from the measured weight
-#   dp         value iteration on the learner's own (weight bin, time bin) MDP: what a table can do
+#   dp         value iteration on the learner's own (weight bin, time bin) MDP
+#   table_search  DP's table improved by local search along its greedy rollout: what a table can do
 #   dp_fine    backward induction on a fine weight grid, same actions: the best feedback policy
 #   farm_table a printed feeding table (% of body weight per day by weight class)
 #   constant   the constant feeding level that reaches the reference's final weight
-baselines: [oracle, mpc, dp, dp_fine, farm_table, constant]
+baselines: [oracle, mpc, dp, table_search, dp_fine, farm_table, constant]
 baseline_options:
   max_iter: 500            # oracle: L-BFGS iterations per start
   tol: 1.0e-5              # oracle: stop once the gradient norm (logit space) is below this
@@ -67,6 +68,7 @@ baseline_options:
   mpc_tol: 1.0e-4
   dp_weights_per_bin: 16   # table DP: representative weights per weight bin (x every day of the time bin)
   dp_tol: 1.0e-6           # table DP: fixed-point tolerance per time bin
+  search_sweeps: 2         # table search: passes over the days of the greedy rollout
   fine_dw: 0.25            # fine DP: weight grid spacing, g
   fine_range: [0.5, 1.5]   # fine DP: grid from 0.5 x the smallest to 1.5 x the largest reference weight
   farm_upper_g: null       # farm table: upper edge of each weight class, g; null = the built-in chart

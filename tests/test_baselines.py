@@ -130,6 +130,17 @@ def test_fine_dp_beats_every_constant_action_and_the_table_dp():
     assert float(evaluate.greedy_rollout(table.q, params, cfg, grid).reward.sum()) <= best + 1e-4
 
 
+def test_table_search_never_loses_reward_and_finds_better_tables():
+    params, cfg, grid, g = _table_setup()
+    start = jnp.argmax(dp.solve_table(dp.table_model(params, cfg, grid, 4), g).q, axis=-1)
+    objective = lambda p: float(  # noqa: E731
+        evaluate.greedy_rollout(jax.nn.one_hot(p, cfg.n_actions), params, cfg, grid).reward.sum())
+    one = dp.search_table(start, params, cfg, grid, sweeps=1)
+    two = dp.search_table(start, params, cfg, grid, sweeps=2)
+    assert objective(start) < objective(one) <= objective(two) + 1e-6
+    assert one.shape == start.shape and one.dtype == start.dtype
+
+
 def test_farm_table_maps_rations_to_feeding_levels():
     params, cfg = _cage()
     upper, percent = (jnp.asarray(x) for x in farm.check_table(farm.CHART_UPPER_G, farm.CHART_PERCENT))
@@ -159,7 +170,7 @@ def test_suite_ordering_on_a_trained_run():
     baseline (undiscounted, same reward); the fine DP at least that of the table DP."""
     from aquajax import pipeline
 
-    setup = config.resolve(config.compose(["reference.last_day=57", "train.episodes=300", "train.seeds=3",
+    setup = config.resolve(config.compose(["mdp=tracking", "reference.last_day=57", "train.episodes=300", "train.seeds=3",
                                            "train.chunk=100", "discretise.w_max=80"]))
     (result,), _ = pipeline.run(setup, progress=False)
     oracle = result.baselines["oracle"].objective
@@ -170,6 +181,7 @@ def test_suite_ordering_on_a_trained_run():
         assert b.objective <= oracle + slack, name
         assert b.rollout.w.shape == (57,) and np.isfinite(b.metrics["mape"])
     assert result.baselines["dp_fine"].objective >= result.baselines["dp"].objective - slack
+    assert result.baselines["table_search"].objective >= result.baselines["dp"].objective - slack
     assert result.dp_agreement.shape == (3,) and np.all((0 <= result.dp_agreement) & (result.dp_agreement <= 1))
 
 

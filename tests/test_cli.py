@@ -21,7 +21,7 @@ def _compose(overrides):
 @pytest.mark.parametrize("growth", ["paper", "thailand", "authors_code"])
 @pytest.mark.parametrize("reward", ["l2", "l2_l1", "l1"])
 def test_configs_compose_and_resolve(system, growth, reward):
-    cfg = _compose([f"system={system}", f"growth={growth}", f"reward={reward}"])
+    cfg = _compose([f"system={system}", f"growth={growth}", f"reward={reward}", "mdp=tracking"])
     setup = config.resolve(cfg)
     assert setup.static.env.system == system
     assert setup.reward == reward
@@ -37,8 +37,15 @@ def test_mdp_presets(system):
     assert float(literal.params.agent.gamma) == pytest.approx(0.8)
     assert float(literal.params.env.lam) == pytest.approx(0.5)
     assert float(literal.params.agent.stop_patience) == 1 and literal.mdp == "literal"
-    tracking = config.resolve(_compose([f"system={system}"]))  # the default
+    tracking = config.resolve(_compose([f"system={system}", "mdp=tracking"]))
     assert tracking.mdp == "tracking" and tracking.static.env.reward_timing == "next"
+    assert tracking.static.grid.n_wbins == 41 and float(tracking.params.agent.t_eps) == 6000.0
+    tuned = config.resolve(_compose([f"system={system}"]))  # the default: tracking, tuned
+    assert tuned.mdp == "tuned" and tuned.static.env.reward_timing == "next"
+    assert float(tuned.params.env.lam) == pytest.approx(0.1) and float(tuned.params.agent.gamma) == 1.0
+    assert tuned.static.grid.n_wbins == 46  # the weight grid covers the reference (to 450 g)
+    assert tuned.static.env.n_feed == (11 if system == "cage" else 7)
+    assert float(tuned.params.agent.t_eps) == (1000.0 if system == "cage" else 3000.0)
     code = config.resolve(_compose([f"system={system}", "mdp=authors_code"]))
     assert float(code.params.env.step_days) == 7.0
     assert float(code.params.env.growth.h) == 1.0 and float(code.params.env.growth.apply_do_uia) == 0.0
@@ -182,7 +189,7 @@ def test_baselines_json_has_every_promised_field(tmp_path, system):
                         "discretise.w_max=60", "output.figures=false"], cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     payload = json.loads((out / "baselines.json").read_text())
-    assert list(payload["baselines"]) == ["oracle", "mpc", "dp", "dp_fine", "farm_table", "constant"]
+    assert list(payload["baselines"]) == ["oracle", "mpc", "dp", "table_search", "dp_fine", "farm_table", "constant"]
     fields = {"mape", "mape_ref", "mae", "rmse", "total_food", "final_weight", "fcr", "objective", "seconds"}
     for name, row in payload["baselines"].items():
         assert set(row) == fields, name

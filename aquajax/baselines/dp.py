@@ -15,6 +15,15 @@ time bin or enters the next), each by fixed-point iteration to ``tol``. Its
 greedy table has the Q-table's shape and is judged by the same greedy rollout;
 what it cannot do, no table of this MDP can do better than by luck.
 
+The sampled model assumes the fish are spread evenly over each bin; where the
+greedy trajectory actually runs, they are not, so value iteration's table is not
+the best table. **Table search** (``search_table``) starts from it and improves
+the table where it matters: day by day along the current greedy rollout, it
+tries every action in the state of that day and keeps the one whose whole
+rollout collects the most undiscounted reward, for ``sweeps`` passes. Its
+result is a table a learner could hold, so Q-learning falling short of it is
+Q-learning's shortfall, not the table's.
+
 **Fine DP** (``solve_fine``): backward induction over days on a fine weight
 grid (``dw`` g), the same action grid, undiscounted like the oracle, with
 linear interpolation of the value between grid points (clamped at the grid's
@@ -153,6 +162,24 @@ def table_policy_value(model: TableModel, policy: Array, gamma: Array, tol: floa
     q, _ = _backward(model, gamma, tol, max_iter, policy.reshape(n_tbins, n_wbins))
     v = jnp.take_along_axis(q, policy.reshape(n_tbins, n_wbins)[..., None], axis=-1)[..., 0]
     return v.reshape(-1)
+
+
+def search_table(policy: Array, params: env.EnvParams, config: env.EnvConfig, grid: Discretiser,
+                 sweeps: int) -> Array:
+    """Coordinate ascent on a table policy (S,) along its greedy rollout (see the module docstring)."""
+    n_actions = config.n_actions
+
+    def objective(p):
+        return jnp.sum(evaluate.greedy_rollout(jax.nn.one_hot(p, n_actions), params, config, grid).reward)
+
+    def improve(t, p):
+        rollout = evaluate.greedy_rollout(jax.nn.one_hot(p, n_actions), params, config, grid)
+        s = discretise.state_index(rollout.w[t % config.horizon], t % config.horizon, grid)
+        trials = jax.vmap(lambda a: p.at[s].set(a))(jnp.arange(n_actions, dtype=p.dtype))
+        best = jnp.argmax(jax.vmap(objective)(trials))
+        return trials[best]
+
+    return jax.lax.fori_loop(0, sweeps * config.horizon, improve, policy)
 
 
 class FineSolution(NamedTuple):

@@ -22,8 +22,9 @@ from aquajax import env, evaluate, metrics
 from aquajax.baselines import control, dp, farm
 from aquajax.discretise import Discretiser
 
-NAMES = ("oracle", "mpc", "dp", "dp_fine", "farm_table", "constant")
-LABELS = {"oracle": "oracle (open loop)", "mpc": "MPC", "dp": "DP (table)", "dp_fine": "DP (fine grid)",
+NAMES = ("oracle", "mpc", "dp", "table_search", "dp_fine", "farm_table", "constant")
+LABELS = {"oracle": "oracle (open loop)", "mpc": "MPC", "dp": "DP (table)", "table_search": "table search",
+          "dp_fine": "DP (fine grid)",
           "farm_table": "farm table", "constant": "constant ration"}
 
 
@@ -36,6 +37,7 @@ class Options(NamedTuple):
     mpc_solver: control.SolverOptions = control.SolverOptions(50, 1e-4, 1)  # each day's solve
     dp_weights_per_bin: int = 16  # representative weights per weight bin
     dp_tol: float = 1e-6  # fixed-point tolerance of each time bin's values
+    search_sweeps: int = 2  # table search: passes over the days of the greedy rollout
     fine_dw: float = 0.25  # fine weight grid spacing, g
     fine_range: tuple[float, float] = (0.5, 1.5)  # fine grid from/to these multiples of min/max w_ref
     farm_upper_g: tuple[float, ...] = farm.CHART_UPPER_G
@@ -60,7 +62,8 @@ def check_options(options: Options) -> None:
         raise ValueError(f"baselines={list(options.names)} lists a baseline twice")
     for name, value in (("max_iter", options.solver.max_iter), ("mpc_max_iter", options.mpc_solver.max_iter),
                         ("restarts", options.solver.restarts),
-                        ("mpc_window", options.mpc_window), ("dp_weights_per_bin", options.dp_weights_per_bin)):
+                        ("mpc_window", options.mpc_window), ("dp_weights_per_bin", options.dp_weights_per_bin),
+                        ("search_sweeps", options.search_sweeps)):
         if not (isinstance(value, int) and value >= 1):
             raise ValueError(f"baseline_options.{name}={value!r} must be an integer >= 1")
     for name, value in (("tol", options.solver.tol), ("mpc_tol", options.mpc_solver.tol), ("dp_tol", options.dp_tol), ("fine_dw", options.fine_dw)):
@@ -98,6 +101,12 @@ def run(
     out: dict[str, Result] = {}
     per_point = lambda fn: jax.jit(jax.vmap(fn))  # noqa: E731
     temperature = jax.vmap(lambda p: farm.tank_temperature(p, options.tank_temperature))(env_params)
+
+    def table_dp(p, g):
+        model = dp.table_model(p, config, grid, options.dp_weights_per_bin, episode_end, max_steps)
+        solution = dp.solve_table(model, g, options.dp_tol)
+        return evaluate.greedy_rollout(solution.q, p, config, grid), solution
+
     for name in options.names:
         if name == "oracle":
             plan, s = _timed(per_point(lambda p: control.oracle(p, config, options.solver)), env_params)
@@ -107,13 +116,16 @@ def run(
             plan, s = _timed(fn, env_params)
             out[name] = _result(plan.rollout, s, iterations=plan.iterations)
         elif name == "dp":
-            def table(p, g):
-                model = dp.table_model(p, config, grid, options.dp_weights_per_bin, episode_end, max_steps)
-                solution = dp.solve_table(model, g, options.dp_tol)
-                rollout = evaluate.greedy_rollout(solution.q, p, config, grid)
-                return rollout, solution
-            (rollout, solution), s = _timed(jax.jit(jax.vmap(table)), env_params, gamma)
+            (rollout, solution), s = _timed(jax.jit(jax.vmap(table_dp)), env_params, gamma)
             out[name] = _result(rollout, s, q=solution.q, iterations=solution.iterations)
+        elif name == "table_search":
+            def search(p, g):
+                _, solution = table_dp(p, g)
+                policy = dp.search_table(jnp.argmax(solution.q, axis=-1), p, config, grid, options.search_sweeps)
+                q = jax.nn.one_hot(policy, config.n_actions)
+                return evaluate.greedy_rollout(q, p, config, grid), q
+            (rollout, q), s = _timed(jax.jit(jax.vmap(search)), env_params, gamma)
+            out[name] = _result(rollout, s, q=q)
         elif name == "dp_fine":
             w_grid = dp.fine_grid(env_params.w_ref, options.fine_dw, *options.fine_range)
 

@@ -19,3 +19,7 @@ authors_code:
   stop_patience_per_state: 0.7
   temp_min: null
   temp_max: null
+# Values of the tuned default learner for this system (used by mdp=tuned).
+tuned:
+  n_feed: 11               # 0.1 apart on [0.01, 1] where tracking needs f near 0.2
+  t_eps: 1000.0

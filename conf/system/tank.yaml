@@ -20,3 +20,7 @@ authors_code:
   stop_patience_per_state: 1.2
   temp_min: 29.64
   temp_max: 30.76
+# Values of the tuned default learner for this system (used by mdp=tuned).
+tuned:
+  n_feed: 7
+  t_eps: 3000.0
