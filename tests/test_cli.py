@@ -45,7 +45,7 @@ def test_mdp_presets(system):
     assert float(tuned.params.env.lam) == pytest.approx(0.1) and float(tuned.params.agent.gamma) == 1.0
     assert tuned.static.grid.n_wbins == 46  # the weight grid covers the reference (to 450 g)
     assert tuned.static.env.n_feed == (11 if system == "cage" else 7)
-    assert float(tuned.params.agent.t_eps) == (1000.0 if system == "cage" else 3000.0)
+    assert float(tuned.params.agent.t_eps) == (1000.0 if system == "cage" else 1500.0)
     code = config.resolve(_compose([f"system={system}", "mdp=authors_code"]))
     assert float(code.params.env.step_days) == 7.0
     assert float(code.params.env.growth.h) == 1.0 and float(code.params.env.growth.apply_do_uia) == 0.0

@@ -23,4 +23,4 @@ authors_code:
 # Values of the tuned default learner for this system (used by mdp=tuned).
 tuned:
   n_feed: 7
-  t_eps: 3000.0
+  t_eps: 1500.0
