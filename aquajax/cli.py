@@ -1,32 +1,48 @@
 """``aquajax-train``: the Hydra command line around the batched trainer.
 
-    aquajax-train                                   # the paper's cage experiment, 10 seeds
+    aquajax-train                                   # the default cage experiment, 10 seeds
     aquajax-train system=tank train.episodes=30000
     aquajax-train -m agent.alpha=0.1,0.5 reward=l2,l1
 
-Outputs go to the Hydra run directory (see README, "Outputs").
+Outputs go to the Hydra run directory (see README, "Outputs"). A run directory
+holds the results of one configuration only: ``run.json`` records its
+fingerprint, a directory holding another configuration's results is refused
+(``overwrite=true`` clears it first), and ``resume=true`` continues a killed
+run from its checkpoint. SIGINT and SIGTERM stop training after the current
+chunk, write the checkpoint and exit with one line saying how to resume.
+Everything the run says goes through ``logging`` (the console and the run
+directory's ``cli.log``).
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import os
 import shutil
+import signal
 import sys
 from pathlib import Path
 
 import hydra
 import matplotlib
 import numpy as np
-from omegaconf import DictConfig
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
+from omegaconf import DictConfig, OmegaConf
 
-from aquajax import config, io, pipeline, plots, report
+from aquajax import checkpoint, config, io, pipeline, plots, provenance, report, train
 from aquajax.baselines import suite
 
+log = logging.getLogger("aquajax")
+RUN_RECORD = "run.json"  # fingerprint and status of the run directory's results
 
-def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: Path, figures=True):
-    """Write every output file of a run into ``outdir`` (one subdirectory per grid point)."""
-    settings = config.describe(setup)
+
+def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: Path, figures=True,
+                  extra: dict | None = None):
+    """Write every output file of a run into ``outdir`` (one subdirectory per grid point);
+    ``extra`` (e.g. provenance and the resolved configuration) joins the recorded settings."""
+    settings = dict(config.describe(setup), **(extra or {}))
     settings["timing"] = {"train_seconds": info.seconds, "compile_seconds": info.compile_seconds,
                           "env_steps": info.env_steps,
                           "env_steps_per_s": info.env_steps / max(info.seconds, 1e-9)}
@@ -54,20 +70,116 @@ def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: 
     return index
 
 
-def train_from_config(cfg: DictConfig, outdir: Path) -> list[dict]:
+class _StopRequest:
+    """SIGINT/SIGTERM handler: during training, ask to stop after the current chunk; otherwise
+    (or on a second signal) stop at once."""
+
+    def __init__(self):
+        self.signum = None
+        self.training = True
+
+    def __call__(self, signum, frame):
+        first = self.signum is None
+        self.signum = signum
+        if not (first and self.training):
+            raise train.Interrupted(-1, -1, None)
+
+    def requested(self) -> bool:
+        if self.signum is not None:
+            self.training = False
+        return self.signum is not None
+
+    def training_done(self) -> None:
+        """From now on a signal stops at once; one that came during the last chunk does so now."""
+        self.training = False
+        if self.signum is not None:
+            raise train.Interrupted(-1, -1, None)
+
+
+def train_from_config(cfg: DictConfig, outdir: Path, stop: _StopRequest | None = None) -> list[dict]:
+    """Resolve, train (resuming from ``outdir``'s checkpoint if any), evaluate and write a run."""
     setup = config.resolve(cfg)  # every check happens here, before compiling
-    results, info = pipeline.run(setup, progress=bool(cfg.output.progress))
-    index = write_outputs(setup, results, info, outdir, figures=bool(cfg.output.figures))
+    if _prepare(outdir, setup, bool(cfg.get("resume", False)), bool(cfg.get("overwrite", False))) == "complete":
+        log.info(f"[aquajax] {outdir} already holds the complete results of this configuration; nothing to do")
+        return []
+    results, info = pipeline.run(setup, progress=bool(cfg.output.progress), checkpoint=outdir / checkpoint.FILENAME,
+                                 should_stop=stop.requested if stop else None,
+                                 after_training=stop.training_done if stop else None)
+    extra = {"provenance": provenance.collect(), "config": OmegaConf.to_container(cfg, resolve=True)}
+    index = write_outputs(setup, results, info, outdir, figures=bool(cfg.output.figures), extra=extra)
     for row in index:
-        print(f"[aquajax] {row['dir']}: MAPE {row['mape_mean']:.2f} % (mean over {setup.seeds} seeds), "
-              f"episodes {row['episodes_mean']:.0f}  {row['point'] or ''}")
+        log.info(f"[aquajax] {row['dir']}: MAPE {row['mape_mean']:.2f} % (mean over {setup.seeds} seeds), "
+                 f"episodes {row['episodes_mean']:.0f}  {row['point'] or ''}")
     if len(index) == 1:
-        print(f"[aquajax] {index[0]['versus_paper']}")
+        log.info(f"[aquajax] {index[0]['versus_paper']}")
         if results[0].baselines:
-            print(comparison_table(results[0]))
-    print(f"[aquajax] trained {info.runs} runs, {info.env_steps:.3g} env steps in {info.seconds:.1f} s; "
-          f"outputs in {outdir}")
+            log.info(comparison_table(results[0]))
+    _record(outdir, setup, "complete")
+    (outdir / checkpoint.FILENAME).unlink(missing_ok=True)
+    log.info(f"[aquajax] trained {info.runs} runs, {info.env_steps:.3g} env steps in {info.seconds:.1f} s; "
+             f"outputs in {outdir}")
     return index
+
+
+def _record(outdir: Path, setup: config.Setup, status: str) -> None:
+    record = {"fingerprint": config.fingerprint(setup), "status": status, "experiment": setup.experiment,
+              "mdp": setup.mdp}
+    (outdir / RUN_RECORD).write_text(json.dumps(record, indent=2) + "\n")
+
+
+def _results_in(outdir: Path) -> list[Path]:
+    """What ``outdir`` holds besides Hydra's own bookkeeping (.hydra/, logs)."""
+    if not outdir.is_dir():
+        return []
+    return [p for p in outdir.iterdir() if p.name != ".hydra" and p.suffix != ".log"]
+
+
+def _prepare(outdir: Path, setup: config.Setup, resume: bool, overwrite: bool) -> str:
+    """Make ``outdir`` ready for this configuration: "fresh", "resume" or "complete".
+
+    Results of another configuration are refused unless ``overwrite`` (which clears them);
+    ``resume`` continues from this configuration's checkpoint or skips a complete run.
+    """
+    if resume and overwrite:
+        raise ValueError("resume=true and overwrite=true exclude each other")
+    found = _results_in(outdir)
+    record_path = outdir / RUN_RECORD
+    record = json.loads(record_path.read_text()) if record_path.is_file() else None
+    same = record is not None and record.get("fingerprint") == config.fingerprint(setup)
+    if found and not same and not overwrite:
+        what = "of another configuration" if record else "of unknown origin (no run.json)"
+        raise ValueError(f"output directory {outdir} holds results {what}; pass overwrite=true to clear it, "
+                         f"or choose another hydra.run.dir / hydra.sweep.dir")
+    if resume and same:
+        return "complete" if record.get("status") == "complete" else "resume"
+    for path in found:  # overwrite, or a rerun of the same configuration without resume: start afresh
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+    outdir.mkdir(parents=True, exist_ok=True)
+    _record(outdir, setup, "running")
+    return "fresh"
+
+
+def _resume_hint(outdir: Path) -> str:
+    hc = HydraConfig.get()
+    overrides = [o for o in hc.overrides.task if not o.startswith(("resume=", "overwrite="))]
+    if hc.mode == RunMode.MULTIRUN:
+        where = f"hydra.sweep.dir={hc.sweep.dir}"
+        return f"aquajax-train -m {' '.join(overrides)} resume=true {where}"
+    return f"aquajax-train {' '.join(overrides)} resume=true hydra.run.dir={outdir}"
+
+
+def _link_latest(outdir: Path) -> None:
+    """Point ``<experiment dir>/latest`` at this invocation's directory (experiments only)."""
+    hc = HydraConfig.get()
+    target = Path(hc.sweep.dir if hc.mode == RunMode.MULTIRUN else outdir).resolve()
+    link = target.parent / "latest"
+    tmp = target.parent / f".latest.{os.getpid()}"
+    try:
+        tmp.unlink(missing_ok=True)
+        tmp.symlink_to(target.name)
+        os.replace(tmp, link)
+    except OSError as err:  # e.g. a file system without symlinks
+        log.warning(f"[aquajax] could not point {link} at {target.name}: {err}")
 
 
 def comparison_table(result: pipeline.PointResult) -> str:
@@ -93,13 +205,26 @@ def comparison_table(result: pipeline.PointResult) -> str:
 def _app(cfg: DictConfig) -> None:
     matplotlib.use("Agg")  # files only, whatever the session's display
     logging.getLogger("jax._src.xla_bridge").setLevel(logging.WARNING)  # no "no TPU" notice
-    outdir = Path(hydra.core.hydra_config.HydraConfig.get().runtime.output_dir)
+    outdir = Path(HydraConfig.get().runtime.output_dir)
+    stop = _StopRequest()
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        train_from_config(cfg, outdir)
+        train_from_config(cfg, outdir, stop)
+        if cfg.get("experiment"):
+            _link_latest(outdir)
     except ValueError as err:
         print(f"aquajax-train: error: {err}", file=sys.stderr)
         _remove_bookkeeping_only(outdir)
         sys.exit(2)
+    except train.Interrupted as err:
+        name = signal.Signals(stop.signum).name if stop.signum else "signal"
+        done = f"after {err.episodes}/{err.total} episodes, " if err.episodes >= 0 else ""
+        print(f"aquajax-train: stopped by {name} {done}checkpoint in {outdir}; resume with: {_resume_hint(outdir)}",
+              file=sys.stderr)
+        sys.exit(128 + (stop.signum or signal.SIGINT))
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def _remove_bookkeeping_only(outdir: Path) -> None:

@@ -6,6 +6,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from pathlib import Path
 from typing import NamedTuple
 
 import jax
@@ -43,17 +45,42 @@ class RunInfo(NamedTuple):
     runs: int
 
 
-def run(setup: config.Setup, progress: bool = True) -> tuple[list[PointResult], RunInfo]:
+_evaluate_all = jax.jit(jax.vmap(evaluate.evaluate, in_axes=(0, 0, None, None, None)), static_argnums=(2, 3, 4))
+
+
+def run(
+    setup: config.Setup,
+    progress: bool = True,
+    checkpoint: Path | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    after_training: Callable[[], None] | None = None,
+) -> tuple[list[PointResult], RunInfo]:
     """Train every (grid point, seed) run together, evaluate each table greedily, and run the
-    baselines of ``setup.baselines`` for every grid point."""
+    baselines of ``setup.baselines`` for every grid point.
+
+    ``checkpoint`` and ``should_stop`` are passed to :func:`train.fit` (resume from and write a
+    checkpoint; stop between chunks on request); ``after_training`` is called once training is
+    over, before evaluation and the baselines. The progress reports the median greedy MAPE
+    over the runs after every chunk as its learning signal.
+    """
     params, keys, points = config.batch(setup)
     static = setup.static
-    result = train.fit(static, params, keys, progress=progress)
+
+    def evaluate_tables(state):
+        return _evaluate_all(train.tables(state, static), params.env, static.env, static.grid,
+                             setup.harvest_at_last_bins)
+
+    def probe(state):
+        return f"greedy MAPE {float(np.median(np.asarray(evaluate_tables(state)[1]['mape']))):.2f} % (median)"
+
+    result = train.fit(static, params, keys, progress=progress, checkpoint=checkpoint,
+                       fingerprint=config.fingerprint(setup), should_stop=should_stop,
+                       probe=probe if progress else None)
+    if after_training is not None:
+        after_training()
     state = result.state
     q = train.tables(state, static)
-    rollouts, metrics = jax.jit(
-        jax.vmap(evaluate.evaluate, in_axes=(0, 0, None, None, None)), static_argnums=(2, 3, 4)
-    )(q, params.env, static.env, static.grid, setup.harvest_at_last_bins)
+    rollouts, metrics = evaluate_tables(state)
     episodes = np.asarray(state.episode)
     patience = np.asarray(params.agent.stop_patience)
     converged = (patience > 0) & (np.asarray(state.unchanged) >= patience)

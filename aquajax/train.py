@@ -44,18 +44,23 @@ Semantics:
 
 from __future__ import annotations
 
+import logging
 import sys
 import time
+from collections.abc import Callable
+from pathlib import Path
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from aquajax import checkpoint as ckpt
 from aquajax import discretise, env, qlearning
 from aquajax.discretise import Discretiser
 
 Array = jax.Array
+log = logging.getLogger(__name__)
 
 EPISODE_ENDS = ("fixed", "last_bins")
 # What the stopping rule compares between consecutive episodes:
@@ -349,8 +354,61 @@ def make_train(static: TrainStatic):
 class FitResult(NamedTuple):
     state: TrainState  # the batch's final training state
     policy_changes: np.ndarray  # (R, episodes run), -1 after a run stopped
-    seconds: float  # wall time of the chunks, compilation included
+    seconds: float  # wall time of the chunks run in this call, compilation included
     compile_seconds: float  # time of the first chunk beyond the steady per-chunk time
+
+
+class Interrupted(Exception):
+    """Training stopped between two chunks on request; the checkpoint holds its state."""
+
+    def __init__(self, episodes: int, total: int, path: Path | None):
+        super().__init__(f"interrupted after {episodes}/{total} episodes")
+        self.episodes, self.total, self.path = episodes, total, path
+
+
+def _state_leaves(state: TrainState, changes: np.ndarray, chunks_done: int) -> dict[str, np.ndarray]:
+    leaves = {f"state.{k}": np.asarray(v) for k, v in state._asdict().items()}
+    leaves["policy_changes"] = changes
+    leaves["chunks_done"] = np.asarray(chunks_done)
+    return leaves
+
+
+class _Progress:
+    """Progress between chunks: a tqdm bar on a terminal, a log line every tenth of the run otherwise.
+
+    Its rate excludes the first chunk of the call (compilation)."""
+
+    def __init__(self, total: int, n_chunks: int, enabled: bool, start: int):
+        self.total, self.enabled, self.start = total, enabled, start
+        self.every = max(1, n_chunks // 10)
+        self.bar = None
+        if enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=start, unit="ep", desc="[aquajax] training", file=sys.stderr)
+        self.t_steady, self.steady_from, self.calls = None, start, 0
+
+    def update(self, done: int, stopped: int, runs: int, signal: str) -> None:
+        self.calls += 1
+        now = time.perf_counter()
+        if self.t_steady is None:  # first chunk of this call: compilation
+            self.t_steady, self.steady_from = now, done
+            rate = None
+        else:
+            rate = (done - self.steady_from) / max(now - self.t_steady, 1e-9)
+        if not self.enabled:
+            return
+        rate_text = "compiling" if rate is None else f"{rate:,.0f} episodes/s"
+        eta = "" if not rate else f", ETA {(self.total - done) / rate:.0f} s"
+        if self.bar is not None:
+            self.bar.n = done
+            self.bar.set_postfix_str(f"stopped {stopped}/{runs}, {rate_text}{eta}, {signal}", refresh=True)
+        elif self.calls % self.every == 0 or done >= self.total or stopped == runs:
+            log.info("[aquajax] episodes %d/%d, stopped %d/%d, %s%s, %s", done, self.total, stopped, runs, rate_text, eta, signal)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def fit(
@@ -358,14 +416,26 @@ def fit(
     params: TrainParams,
     keys: Array,
     progress: bool = True,
+    checkpoint: Path | None = None,
+    fingerprint: str = "",
+    should_stop: Callable[[], bool] | None = None,
+    probe: Callable[[TrainState], str] | None = None,
 ) -> FitResult:
-    """Train a batch of runs in jitted chunks, with a progress line between chunks.
+    """Train a batch of runs in jitted chunks, reporting progress and checkpointing between chunks.
 
     Args:
       static: shapes and loop settings.
       params: hyperparameters with a leading run axis R on every leaf.
       keys: (R,) PRNG keys, one per run.
-      progress: print episodes done, episodes/s and ETA to stderr.
+      progress: report episodes done, runs stopped, episodes/s (compilation excluded), ETA and
+        ``probe``'s learning signal (a bar on a terminal, log lines otherwise).
+      checkpoint: file to write the whole training state to after every chunk
+        (:mod:`aquajax.checkpoint`); if it exists, training resumes from it (it must carry
+        ``fingerprint`` and this batch's shapes).
+      fingerprint: identifies the configuration a checkpoint belongs to.
+      should_stop: polled after every chunk; True writes the checkpoint and raises
+        :class:`Interrupted` (e.g. on SIGINT/SIGTERM).
+      probe: a cheap learning signal of the state, e.g. the mean greedy MAPE.
 
     Stops early once every run has met its stopping rule.
     """
@@ -377,36 +447,42 @@ def fit(
         )
     init, run_chunk, _ = make_train(static)
     state = jax.jit(init)(keys, params)
+    n_runs = keys.shape[0]
+    changes = np.zeros((n_runs, 0), np.int32)
+    chunks_done = 0
+    expected = {f"state.{k}": list(np.shape(v)) for k, v in state._asdict().items()}
+    if checkpoint is not None and Path(checkpoint).is_file():
+        leaves, meta = ckpt.load(checkpoint)
+        ckpt.check_compatible(meta, fingerprint, expected, Path(checkpoint))
+        state = TrainState(**{k: jnp.asarray(leaves[f"state.{k}"]) for k in TrainState._fields})
+        changes, chunks_done = leaves["policy_changes"], int(leaves["chunks_done"])
+        log.info("resuming from %s after %d episodes", checkpoint, int(np.asarray(state.episode).max()))
     chunk = jax.jit(run_chunk, donate_argnums=0)
     n_chunks = -(-static.episodes // static.chunk)
-    logs, t_start, first = [], time.perf_counter(), 0.0
-    for i in range(n_chunks):
-        t0 = time.perf_counter()
-        state, log = chunk(state, params)
-        changes = np.asarray(log.policy_changes).T  # (R, chunk)
-        logs.append(changes)
-        if i == 0:
-            first = time.perf_counter() - t0
-        done = int(np.asarray(state.episode).max())
-        all_stopped = bool(np.all(np.asarray(state.stopped)))
-        if progress:
-            elapsed = time.perf_counter() - t_start
-            rate = (i + 1) * static.chunk / elapsed
-            eta = (n_chunks - i - 1) * static.chunk / rate
-            print(
-                f"\r[aquajax] episodes {done}/{static.episodes}  "
-                f"stopped {int(np.asarray(state.stopped).sum())}/{len(changes)}  "
-                f"{rate:,.0f} episodes/s  ETA {0 if all_stopped else eta:.0f} s",
-                end="",
-                file=sys.stderr,
-                flush=True,
-            )
-        if all_stopped:
-            break
+    bar = _Progress(static.episodes, n_chunks, progress, int(np.asarray(state.episode).max()))
+    logs, t_start, first = [changes], time.perf_counter(), 0.0
+    try:
+        for i in range(chunks_done, n_chunks):
+            if bool(np.all(np.asarray(state.stopped))):
+                break
+            t0 = time.perf_counter()
+            state, log_chunk = chunk(state, params)
+            logs.append(np.asarray(log_chunk.policy_changes).T)  # (R, chunk)
+            if i == chunks_done:
+                first = time.perf_counter() - t0
+            if checkpoint is not None:
+                ckpt.save(checkpoint, _state_leaves(state, np.concatenate(logs, axis=1), i + 1),
+                          {"fingerprint": fingerprint})
+            done = int(np.asarray(state.episode).max())
+            bar.update(done, int(np.asarray(state.stopped).sum()), n_runs, probe(state) if probe else "")
+            finished = i + 1 == n_chunks or bool(np.all(np.asarray(state.stopped)))
+            if should_stop is not None and should_stop() and not finished:
+                raise Interrupted(done, static.episodes, checkpoint)
+    finally:
+        bar.close()
     seconds = time.perf_counter() - t_start
-    if progress:
-        print(file=sys.stderr)
-    steady = (seconds - first) / max(len(logs) - 1, 1)
-    compile_seconds = max(first - steady, 0.0) if len(logs) > 1 else first
+    n_new = len(logs) - 1
+    steady = (seconds - first) / max(n_new - 1, 1)
+    compile_seconds = max(first - steady, 0.0) if n_new > 1 else first
     changes = np.concatenate(logs, axis=1)[:, : int(np.asarray(state.episode).max())]
     return FitResult(state=state, policy_changes=changes, seconds=seconds, compile_seconds=compile_seconds)

@@ -10,6 +10,8 @@ defaults:
 experiment: null           # name of the experiment (set by conf/experiment/*.yaml)
 mdp_name: null             # set by the mdp preset (conf/mdp/*.yaml), recorded in the outputs
 seed: 0                    # base seed; run i of the batch uses PRNGKey(seed) split into seeds keys
+resume: false              # continue a killed run from the checkpoint in its directory (same configuration)
+overwrite: false           # clear a run directory that holds results of another configuration
 
 reference:
   path: null               # CSV with columns day,weight to track instead of the built-in Thailand curve
@@ -77,4 +79,42 @@ baseline_options:
 
 output:
   figures: true            # write growth.png and policy_improvement.png
-  progress: true           # progress line on stderr between chunks
+  progress: true           # progress between chunks: a bar on a terminal, log lines otherwise
+
+hydra:
+  job_logging:               # everything a run says: plain lines on the console, timestamped in cli.log
+    formatters:
+      console:
+        format: '%(message)s'
+      file:
+        format: '[%(asctime)s][%(name)s][%(levelname)s] %(message)s'
+    handlers:
+      console:
+        formatter: console
+      file:
+        formatter: file
+  help:
+    app_name: aquajax-train
+    header: |
+      aquajax-train: batched tabular Q-learning of feeding (cages) and feeding + temperature (tanks)
+      policies that make Nile tilapia follow a growth curve (Chahid et al. 2021), then the baselines
+      that judge them (optimal control, MPC, dynamic programming, a farm feeding table).
+    footer: |
+      Examples:
+        aquajax-train                                        # default cage run, 10 seeds, with baselines
+        aquajax-train system=tank train.episodes=30000       # tanks
+        aquajax-train mdp=literal baselines=[]               # the paper read literally, no baselines
+        aquajax-train '+grid={agent.alpha: [0.1, 0.5]}'      # a numeric grid in one compiled call
+        aquajax-train -m reward=l2,l1 hydra/launcher=joblib_2cores  # a sweep, 2 jobs at a time
+        aquajax-train +experiment=paper_table5 mdp=tracking  # a paper table (see README)
+        aquajax-train resume=true hydra.run.dir=DIR          # continue a killed run
+      Outputs: the Hydra run directory (metrics.json, baselines.json, q_tables.npz, schedule.csv, figures).
+      Any value: key=value (see conf/config.yaml); Hydra's own options: --hydra-help.
+    template: |
+      ${hydra.help.header}
+      Config groups (choose one with group=option):
+      $APP_CONFIG_GROUPS
+      Main settings: seed, resume, overwrite, reference.*, system.*, growth.*, reward.*, mdp,
+      discretise.*, agent.*, train.*, grid, baselines, baseline_options.*, evaluate.*, output.*
+
+      ${hydra.help.footer}
