@@ -8,5 +8,5 @@ train:
   episodes: 30000
   seeds: 10
 hydra:
-  run:
-    dir: results/${experiment}/${mdp_name}
+  run:                     # one directory per invocation; results/<experiment>/<mdp>/latest points at the newest
+    dir: results/${experiment}/${mdp_name}/${now:%Y-%m-%d_%H-%M-%S}

@@ -12,10 +12,12 @@ grid:
   reward.kind: [l2, l2_l1, l1]
 hydra:
   mode: MULTIRUN
+  run:                     # one directory per invocation; results/<experiment>/<mdp>/latest points at the newest
+    dir: results/${experiment}/${mdp_name}/${now:%Y-%m-%d_%H-%M-%S}
   sweeper:
     params:
       discretise.dw: 10,15
       discretise.dt: 7,10
   sweep:
-    dir: results/${experiment}/${mdp_name}
+    dir: ${hydra.run.dir}  # so that hydra.run.dir=... is honoured here too
     subdir: dw${discretise.dw}_dt${discretise.dt}

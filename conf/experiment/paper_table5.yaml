@@ -12,5 +12,5 @@ grid:
   agent.alpha: [0.1, 0.5]
   agent.gamma: [0.1, 0.5, 0.7, 1.0]
 hydra:
-  run:
-    dir: results/${experiment}/${mdp_name}
+  run:                     # one directory per invocation; results/<experiment>/<mdp>/latest points at the newest
+    dir: results/${experiment}/${mdp_name}/${now:%Y-%m-%d_%H-%M-%S}

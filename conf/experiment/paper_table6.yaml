@@ -10,5 +10,5 @@ train:
 grid:
   agent.t_eps: [3000, 6000, 9000]
 hydra:
-  run:
-    dir: results/${experiment}/${mdp_name}
+  run:                     # one directory per invocation; results/<experiment>/<mdp>/latest points at the newest
+    dir: results/${experiment}/${mdp_name}/${now:%Y-%m-%d_%H-%M-%S}
