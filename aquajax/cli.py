@@ -168,10 +168,13 @@ def _resume_hint(outdir: Path) -> str:
     return f"aquajax-train {' '.join(overrides)} resume=true hydra.run.dir={outdir}"
 
 
-def _link_latest(outdir: Path) -> None:
-    """Point ``<experiment dir>/latest`` at this invocation's directory (experiments only)."""
+def _link_latest(outdir: Path, experiment: str, mdp: str | None) -> None:
+    """Point ``results/<experiment>/<mdp>/latest`` at this invocation's directory, when the run
+    uses that layout (the experiments' default)."""
     hc = HydraConfig.get()
     target = Path(hc.sweep.dir if hc.mode == RunMode.MULTIRUN else outdir).resolve()
+    if (target.parent.name, target.parent.parent.name) != (str(mdp), experiment):
+        return
     link = target.parent / "latest"
     tmp = target.parent / f".latest.{os.getpid()}"
     try:
@@ -211,7 +214,7 @@ def _app(cfg: DictConfig) -> None:
     try:
         train_from_config(cfg, outdir, stop)
         if cfg.get("experiment"):
-            _link_latest(outdir)
+            _link_latest(outdir, cfg.experiment, cfg.get("mdp_name"))
     except ValueError as err:
         print(f"aquajax-train: error: {err}", file=sys.stderr)
         _remove_bookkeeping_only(outdir)

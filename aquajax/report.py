@@ -110,6 +110,7 @@ def collect(root: Path) -> list[tuple[dict, dict]]:
         metrics = json.loads(path.read_text())
         beside = path.with_name("baselines.json")
         metrics["baselines"] = json.loads(beside.read_text())["baselines"] if beside.is_file() else {}
+        metrics["path"] = str(path.parent)
         out.append((_settings_of(metrics), metrics))
     return out
 
@@ -117,9 +118,16 @@ def collect(root: Path) -> list[tuple[dict, dict]]:
 def build_rows(table: str, found: list[tuple[dict, dict]]) -> list[Row]:
     spec = PAPER[table]
     paper = {tuple(_norm(v) for v in k): dict(zip(COLUMNS, vals, strict=True)) for k, vals in spec["rows"]}
-    rows = []
+    rows, where = [], {}
     for settings, metrics in found:
         key = tuple(_norm(_key_of(settings, k)) for k in spec["keys"])
+        if key in where:
+            raise ValueError(
+                f"two runs of the configuration {dict(zip(spec['keys'], key, strict=True))} below the report's "
+                f"directory ({where[key]} and {metrics.get('path')}); report one invocation's directory "
+                f"(e.g. results/<experiment>/<mdp>/latest) or remove the stale run"
+            )
+        where[key] = metrics.get("path")
         rows.append(Row(key, {c: metrics[c] for c in COLUMNS}, paper.get(key), metrics.get("baselines", {})))
     order = list(paper)
     rows.sort(key=lambda r: order.index(r.key) if r.key in order else len(order))

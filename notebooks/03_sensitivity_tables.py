@@ -38,10 +38,10 @@ seeds = os.environ.get("AQUAJAX_NB_SEEDS", "10")
 root = Path(os.environ.get("AQUAJAX_RESULTS", "../results"))
 tables = ("paper_table4", "paper_table5", "paper_table6")
 
-if episodes or not all((root / t / mdp).is_dir() for t in tables):
+if episodes or not all((root / t / mdp / "latest").is_dir() for t in tables):
     root = Path(tempfile.mkdtemp(prefix="aquajax_tables_"))
     for table in tables:
-        out = root / table / mdp
+        out = root / table / mdp / "latest"
         where = "hydra.sweep.dir" if table == "paper_table4" else "hydra.run.dir"
         subprocess.run(
             [sys.executable, "-m", "aquajax.cli", f"+experiment={table}", f"mdp={mdp}",
@@ -53,7 +53,7 @@ print("runs from", root)
 
 # %%
 def plot_table(table: str, ax_mape, ax_episodes):
-    rows = report.build_rows(table, report.collect(root / table / mdp))
+    rows = report.build_rows(table, report.collect(root / table / mdp / "latest"))
     labels = ["/".join(map(str, r.key)) for r in rows]
     x = np.arange(len(rows))
     for ax, column in ((ax_mape, "mape"), (ax_episodes, "episodes")):

@@ -21,7 +21,7 @@ done | xargs -P 2 -L 1 bash -c '
 '
 for mdp in $MDPS; do
   for table in paper_table4 paper_table5 paper_table6; do
-    $BIN/aquajax-report "results/$table/$mdp" > /dev/null
+    $BIN/aquajax-report "results/$table/$mdp/latest" > /dev/null
   done
 done
 $BIN/python scripts/repro_summary.py results $MDPS

@@ -11,14 +11,19 @@ FIGURES = ("paper_fig5_cage", "paper_fig6_tank")
 TABLES = ("paper_table4", "paper_table5", "paper_table6")
 
 
+def latest(root: Path, name: str, mdp: str) -> Path:
+    """The newest invocation's directory of an experiment (results/<name>/<mdp>/latest)."""
+    return root / name / mdp / "latest"
+
+
 def figure_line(root: Path, name: str, mdp: str) -> str:
-    path = root / name / mdp / "metrics.json"
+    path = latest(root, name, mdp) / "metrics.json"
     if not path.is_file():
         return f"| {name} | {mdp} | (missing) |"
     m = json.loads(path.read_text())
     cells = [f"{m[k]['mean']:.2f} +- {m[k]['std']:.2f}" for k in
              ("mape", "mae", "rmse", "total_food", "final_weight", "fcr", "episodes")]
-    return f"| {name} | {mdp} | " + " | ".join(cells) + f" | [growth]({name}/{mdp}/growth.png) |"
+    return f"| {name} | {mdp} | " + " | ".join(cells) + f" | [growth]({name}/{mdp}/latest/growth.png) |"
 
 
 def main() -> None:
@@ -30,7 +35,7 @@ def main() -> None:
     out += [figure_line(root, name, mdp) for name in FIGURES for mdp in mdps]
     for table in TABLES:
         for mdp in mdps:
-            report = root / table / mdp / "report.md"
+            report = latest(root, table, mdp) / "report.md"
             out += ["", f"## {table}, mdp={mdp}", ""]
             if report.is_file():
                 body = report.read_text().splitlines()[1:]  # drop its own title

@@ -63,3 +63,10 @@ def test_report_puts_baselines_beside_each_row(tmp_path):
     assert "| t_eps | Q-learning | oracle | DP | farm table | gap to oracle | gap to DP |" in text
     assert "| 3000 | 5.00 +- 0.10 | 0.75 | 5.50 | 81.40 | +4.25 | -0.50 |" in text
     assert "| 6000 | 6.00 +- 0.10 | - | - | - | - | - |" in text  # a run without baselines.json
+
+
+def test_report_refuses_duplicate_configurations(tmp_path):
+    _write(tmp_path / "old", "point_000", 3000.0, [100.0], [5.0])
+    _write(tmp_path / "new", "point_000", 3000.0, [90.0], [4.0])
+    with pytest.raises(ValueError, match="two runs of the configuration"):
+        report.write_report(tmp_path)
