@@ -51,9 +51,9 @@ def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: 
         where = outdir if len(results) == 1 else outdir / f"point_{i:03d}"
         where.mkdir(parents=True, exist_ok=True)
         summary = io.write_metrics(where / "metrics.json", result, settings)
-        io.write_tables(where / "q_tables.npz", result)
+        io.write_tables(where / "q_tables.npz", result, setup)
         seed = io.best_seed(result)
-        io.write_schedule(where / "schedule.csv", result, setup.reference, seed)
+        io.write_schedule(where / "schedule.csv", result, setup.reference, seed, setup.stocking)
         if result.baselines:
             io.write_baselines(where / "baselines.json", result)
             io.write_baseline_schedule(where / "baselines_schedule.csv", result, setup.reference)

@@ -22,18 +22,33 @@ def best_seed(result: PointResult) -> int:
 
 
 def metric_summary(result: PointResult) -> dict:
-    """{metric: {"mean", "std", "per_seed"}} over the seeds of one point."""
+    """{metric: {"mean", "std", "per_seed"}} over the seeds of one point.
+
+    A value that is not finite is written as ``null`` (never JSON's invalid ``NaN``). The FCR of a
+    seed whose fish did not gain weight is undefined (``metrics.fcr`` gives NaN): its
+    ``per_seed`` entry is ``null``, ``mean`` and ``std`` are over the seeds where it is defined
+    (``null`` if there are none), and an ``"undefined"`` field gives the reason and the count,
+    e.g. ``"final weight <= initial weight for 1 of 2 seeds"``. Without undefined seeds the entry
+    is the usual {"mean", "std", "per_seed"}.
+    """
+
+    def stats(name, values) -> dict:
+        x = np.asarray(values, float).ravel()
+        ok = np.isfinite(x)
+        entry = {"mean": float(np.mean(x[ok])) if ok.any() else None,
+                 "std": float(np.std(x[ok])) if ok.any() else None,
+                 "per_seed": [float(v) if np.isfinite(v) else None for v in x]}
+        if not ok.all():
+            why = "final weight <= initial weight" if name == "fcr" else "not a finite number"
+            entry["undefined"] = f"{why} for {int((~ok).sum())} of {len(x)} seeds"
+        return entry
+
     values = dict(result.metrics, episodes=result.episodes)
-    out = {}
-    for name in SUMMARY_METRICS:
-        x = np.asarray(values[name], float)
-        out[name] = {"mean": float(np.mean(x)), "std": float(np.std(x)),
-                     "per_seed": [float(v) for v in x]}
-    x = np.asarray(result.objective, float)
-    out["objective"] = {"mean": float(np.mean(x)), "std": float(np.std(x)), "per_seed": [float(v) for v in x]}
+    out = {name: stats(name, values[name]) for name in SUMMARY_METRICS}
+    out["objective"] = stats("objective", result.objective)
     if result.dp_agreement is not None:
-        x = np.asarray(result.dp_agreement, float)
-        out["dp_agreement"] = {"mean": float(np.mean(x)), "per_seed": [float(v) for v in x]}
+        out["dp_agreement"] = {k: v for k, v in stats("dp_agreement", result.dp_agreement).items()
+                               if k != "std"}
     out["converged"] = [bool(c) for c in result.converged]
     out["best_seed"] = best_seed(result)
     return out
@@ -46,35 +61,73 @@ def write_metrics(path: Path, result: PointResult, settings: dict) -> dict:
     return summary
 
 
-def write_tables(path: Path, result: PointResult) -> None:
+def write_tables(path: Path, result: PointResult, setup) -> None:
+    """q_tables.npz: the tables and what is needed to read them without aquajax.
+
+    State s = t_bin * n_wbins + w_bin; action a = i_feed * n_temp + i_temp.
+    ``weight_edges_g`` (n_wbins + 1,) are the weight bins' edges (the first bin also holds
+    lighter fish, the last edge is inf); ``time_edges_days`` (n_tbins + 1,) the time bins'
+    edges in decision steps (the last bin also holds the steps past the culture period).
+    """
+    grid = setup.static.grid
+    w_edges = grid.w_min + grid.dw * np.arange(grid.n_wbins + 1, dtype=float)
+    w_edges[-1] = np.inf
+    t_edges = grid.dt * np.arange(grid.n_tbins + 1)
+    temperatures = np.asarray(setup.params.env.temperatures)
+    if setup.static.env.system == "cage":
+        temperatures = np.full(1, np.nan)  # a cage's temperature is the water's, not an action
     np.savez_compressed(
         path, q=result.q, episodes=result.episodes, converged=result.converged,
         policy=np.argmax(result.q, axis=-1).astype(np.int32),
         policy_changes=result.policy_changes.astype(np.int32),
+        feed_levels=np.asarray(setup.params.env.feed_levels), temperatures_C=temperatures,
+        n_temp=np.asarray(setup.static.env.n_temp), weight_edges_g=w_edges, time_edges_days=t_edges,
     )
 
 
-def write_schedule(path: Path, result: PointResult, ref: Reference, seed: int) -> None:
-    """Day-by-day feeding plan of one seed's greedy policy (the final day has no action)."""
+def write_schedule(path: Path, result: PointResult, ref: Reference, seed: int, stocking: int = 1) -> None:
+    """Day-by-day feeding plan of one seed's greedy policy (the final day has no action): per fish,
+    and per cage (or tank) of ``stocking`` fish, with the cumulative feed."""
     r = result.rollout
     with Path(path).open("w", newline="") as handle:
         out = csv.writer(handle)
         out.writerow(["day", "reference_weight_g", "weight_g", "feeding_level", "ration_g_per_fish",
-                      "temperature_C"])
+                      "temperature_C", f"ration_kg_per_cage_of_{stocking}", "cumulative_feed_g_per_fish",
+                      f"cumulative_feed_kg_per_cage_of_{stocking}"])
         n = len(r.f[seed])
+        total = 0.0
         for i, day in enumerate(ref.day[: n + 1]):
             row = [int(day), f"{r.w_ref[seed][i]:.3f}", f"{r.w[seed][i]:.3f}"]
             if i < n:
-                row += [f"{r.f[seed][i]:.4f}", f"{r.ration[seed][i]:.4f}", f"{r.T[seed][i]:.2f}"]
+                ration = float(r.ration[seed][i])
+                total += ration
+                row += [f"{r.f[seed][i]:.4f}", f"{ration:.4f}", f"{r.T[seed][i]:.2f}",
+                        f"{ration * stocking / 1000:.4f}", f"{total:.3f}", f"{total * stocking / 1000:.4f}"]
             else:
-                row += ["", "", ""]
+                row += ["", "", "", "", f"{total:.3f}", f"{total * stocking / 1000:.4f}"]
             out.writerow(row)
 
 
 def baseline_summary(result: PointResult) -> dict:
-    """{baseline: {metric: value, "objective", "seconds"}} of the baselines that ran."""
-    return {name: dict({m: b.metrics[m] for m in METRICS}, objective=b.objective, seconds=b.seconds)
-            for name, b in result.baselines.items()}
+    """{baseline: {metric: value, "objective", "seconds"}} of the baselines that ran.
+
+    A value that is not finite is ``null`` (never JSON's invalid ``NaN``). A baseline whose fish
+    did not gain weight has an undefined FCR (``metrics.fcr`` gives NaN): ``"fcr": null`` and a
+    reason beside it, ``"fcr_undefined": "final weight <= initial weight"`` (present only then).
+    """
+
+    def row(b) -> dict:
+        out = {}
+        for key, value in dict({m: b.metrics[m] for m in METRICS}, objective=b.objective).items():
+            value = float(value)
+            out[key] = value if np.isfinite(value) else None
+            if out[key] is None:
+                out[f"{key}_undefined"] = ("final weight <= initial weight" if key == "fcr"
+                                           else "not a finite number")
+        out["seconds"] = b.seconds
+        return out
+
+    return {name: row(b) for name, b in result.baselines.items()}
 
 
 def write_baselines(path: Path, result: PointResult) -> dict:

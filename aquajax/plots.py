@@ -65,6 +65,10 @@ def policy_figure(result: PointResult) -> plt.Figure:
         ax.plot(np.arange(1, n + 1), curves[i, :n], lw=0.5, alpha=0.4)
     ax.plot(np.arange(1, n_max + 1), np.nanmean(curves, axis=0), "k", lw=1.5, label="mean over seeds")
     ax.set_yscale("symlog", linthresh=1.0)
+    top = max(float(np.nanmax(curves)) if np.isfinite(curves).any() else 1.0, 1.0)
+    ticks = [t for t in (0, 1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000) if t <= top * 1.5]
+    ax.set_yticks(ticks, [str(t) for t in ticks])  # readable labels on the symlog axis
+    ax.set_ylim(0, top * 1.5)
     ax.set_xlabel("episode")
     ax.set_ylabel("greedy actions changed")
     ax.set_title(f"policy improvement (trailing mean over {window} episodes)")
