@@ -8,11 +8,13 @@ over the previous checkpoint, so a kill at any moment leaves either the old
 or the new checkpoint whole. Resuming continues with the same chunk function
 from the saved state, so the result is bit for bit that of an uninterrupted run.
 
-npz + json rather than orbax-checkpoint: the state is a handful of dense
-arrays written from one process between chunks, which ``numpy.savez`` does
-in milliseconds for the default run (README, "Checkpoints"), without
-orbax's dependencies (tensorstore, asyncio machinery) for a case that needs
-none of its sharding or async features.
+npz + json rather than orbax-checkpoint, by measurement
+(``scripts/bench_checkpoint.py``, this 2-core machine): the default run's state
+saves in 4 ms and loads in 3 ms (orbax: 32 and 18 ms); at 1024 runs (170 MB)
+saves are alike (229 against 208 ms) and loading is five times faster (124
+against 654 ms). The state is a handful of dense arrays written by one process
+between chunks, which needs none of orbax's sharding or asynchronous saving,
+nor its import (1.4 s) and dependencies (tensorstore among them).
 """
 
 from __future__ import annotations

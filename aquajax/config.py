@@ -10,6 +10,7 @@ No DictConfig enters jit.
 from __future__ import annotations
 
 import itertools
+import logging
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -21,6 +22,10 @@ import numpy as np
 
 from aquajax import discretise, env, forcing, growth, reference, rewards, train
 from aquajax.baselines import control, farm, suite
+
+# Warnings of resolve() (values accepted under system.allow_out_of_range, a tank's ignored forcing
+# temperature, a reference above discretise.w_max): one line each, on the "aquajax.config" logger.
+log = logging.getLogger(__name__)
 
 # Grid keys that are numeric pytree leaves (one compilation for the whole grid).
 GRID_KEYS = {
@@ -54,6 +59,7 @@ class Setup(NamedTuple):
     seed: int
     harvest_at_last_bins: bool = False  # evaluation: harvest on reaching the last time and weight bin
     baselines: suite.Options = suite.Options()  # baselines evaluated after training, and their settings
+    stocking: int = 1000  # fish per cage or tank (system.stocking), a whole number >= 1
 
 
 def conf_dir() -> Path:
@@ -101,10 +107,29 @@ def _flag(section: str, key: str, value: Any) -> bool:
     return value
 
 
+def input_path(path: str | Path) -> str:
+    """An input file's path, a relative one taken from the directory the command was started in.
+
+    Inside a Hydra app, where ``hydra.job.chdir=true`` moves the working directory into the run
+    directory, this is ``hydra.utils.to_absolute_path`` (relative to Hydra's original working
+    directory); without an initialised Hydra it is the path as given (relative to the current one).
+    """
+    path = str(path)
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.utils import to_absolute_path
+
+        if HydraConfig.initialized():
+            return to_absolute_path(path)
+    except Exception:  # no Hydra, or a Hydra config without its runtime section
+        pass
+    return path
+
+
 def load_reference(cfg: Mapping) -> reference.Reference:
     ref = cfg.get("reference", {}) or {}
     if ref.get("path"):
-        return reference.load_csv(ref["path"])
+        return reference.load_csv(input_path(ref["path"]))
     first = _number("reference", "first_day", ref.get("first_day", 1), integer=True)
     last = _number("reference", "last_day", ref.get("last_day", 336), integer=True)
     return reference.thailand(first, last)
@@ -128,7 +153,14 @@ def _environment(sysc: dict, rewardc: dict, g: growth.GrowthParams, ref: referen
     else:
         n_temp, temps = 1, None
     if sysc.get("forcing_path"):
-        water = forcing.load_csv(sysc["forcing_path"], int(ref.day[0]), horizon + 1)
+        path = input_path(sysc["forcing_path"])
+        water = forcing.load_csv(path, int(ref.day[0]), horizon + 1, temperature=kind == "cage")
+        columns = forcing.columns(path)
+        if kind == "tank" and "temperature" in columns:
+            used = ", ".join(f"{c} from its {c} column" if c in columns else f"{c} the non-limiting {d:g} mg/l"
+                             for c, d in (("DO", forcing.DEFAULT_DO), ("UIA", forcing.DEFAULT_UIA)))
+            log.warning(f"system.forcing_path {path!r}: its temperature column is ignored for a tank (the "
+                        f"temperature is an action, within system.temp_min..temp_max); water used: {used}")
     else:
         water = forcing.constant(
             horizon + 1,
@@ -149,6 +181,47 @@ def _environment(sysc: dict, rewardc: dict, g: growth.GrowthParams, ref: referen
         step_days=_number("system", "step_days", sysc.get("step_days", 1.0)),
     )
     return env_cfg, env_params
+
+
+def _water_problems(sysc: Mapping, water: forcing.Forcing, g: growth.GrowthParams,
+                    days: np.ndarray) -> list[str]:
+    """One line per water condition outside the growth model's valid domain under ``g``.
+
+    A cage's temperature must lie in [Tmin, Tmax] (a tank's is an action, checked on its grid);
+    DO must be > DOmin (at or below it sigma = 0: no growth) and UIA < UIAmax (at or above it
+    v = 0), checked where the model applies them (``apply_do_uia`` = 1; the authors_code preset
+    ignores both). ``system.temperature/DO/UIA`` are named by their key, a forcing file's values by
+    the file, column and first culture day out of range.
+    """
+    path = sysc.get("forcing_path")
+    path = input_path(path) if path else None
+
+    def where(key: str, unit: str, values: np.ndarray, bad: np.ndarray) -> str:
+        if path is None:
+            return f"system.{key}={float(sysc[key])} {unit}"
+        i = int(np.argmax(bad))
+        return (f"system.forcing_path {path!r}: {key}={float(values[i]):.6g} {unit} on day {int(days[i])} "
+                f"({int(bad.sum())} of {len(bad)} culture days)")
+
+    f32 = np.float32  # compare as the model will see them (float32 leaves): 27.64 is not below Tmin 27.64
+    problems = []
+    if sysc["kind"] == "cage":
+        T = np.asarray(water.T, f32)
+        bad = (T < f32(g.Tmin)) | (T > f32(g.Tmax))
+        if bad.any():
+            problems.append(f"{where('temperature', 'C', T, bad)} is outside the growth preset's "
+                            f"[Tmin, Tmax] = [{g.Tmin:g}, {g.Tmax:g}] C")
+    if g.apply_do_uia > 0:
+        DO, UIA = np.asarray(water.DO, f32), np.asarray(water.UIA, f32)
+        bad = DO <= f32(g.DOmin)
+        if bad.any():
+            problems.append(f"{where('DO', 'mg/l', DO, bad)} must be > the growth preset's DOmin = "
+                            f"{g.DOmin:g} mg/l (at or below it growth stops: sigma = 0)")
+        bad = UIA >= f32(g.UIAmax)
+        if bad.any():
+            problems.append(f"{where('UIA', 'mg/l', UIA, bad)} must be < the growth preset's UIAmax = "
+                            f"{g.UIAmax:g} mg/l (at or above it growth stops: v = 0)")
+    return problems
 
 
 def _baselines(cfg: Mapping) -> suite.Options:
@@ -202,12 +275,22 @@ def resolve(cfg: Any) -> Setup:
     horizon = ref.n_steps
     env_cfg, env_params = _environment(cfg["system"], rewardc, g, ref)
 
+    sysc = cfg["system"]
+    allow_out_of_range = _flag("system", "allow_out_of_range", sysc.get("allow_out_of_range", False))
+    stocking = _number("system", "stocking", sysc.get("stocking", 1000), integer=True)
+    if stocking < 1:
+        raise ValueError(f"system.stocking={stocking} must be a whole number >= 1 (fish per cage or tank)")
+
     w_min = ref.w0 if disc.get("w_min") is None else _number("discretise", "w_min", disc["w_min"])
+    w_max = _number("discretise", "w_max", disc["w_max"])
     grid = discretise.make(
         _number("discretise", "dw", disc["dw"]),
         _number("discretise", "dt", disc["dt"], integer=True),
-        w_min, _number("discretise", "w_max", disc["w_max"]), horizon,
+        w_min, w_max, horizon,
     )
+    if float(np.max(ref.weight)) > w_max:
+        log.warning(f"reference reaches {float(np.max(ref.weight)):.1f} g above discretise.w_max={w_max:g} g: "
+                    "heavier fish share the top weight bin")
 
     episode_end = trainc.get("episode_end", "fixed")
     max_steps = trainc.get("max_steps")
@@ -259,7 +342,9 @@ def resolve(cfg: Any) -> Setup:
         harvest_at_last_bins=_flag("evaluate", "harvest_at_last_bins",
                                    (cfg.get("evaluate") or {}).get("harvest_at_last_bins", False)),
         baselines=_baselines(cfg),
+        stocking=stocking,
     )
+    out_of_range = {}  # message -> None, in order (a grid over growth.* may repeat one)
     for point in grid_points(setup):  # validate every grid point before compiling
         p = apply_point(setup.params, point)
         train.check_agent(p.agent)
@@ -268,6 +353,15 @@ def resolve(cfg: Any) -> Setup:
             raise ValueError(f"reward.lam={float(p.env.lam)} must be >= 0")
         if not float(p.env.step_days) > 0:
             raise ValueError(f"system.step_days={float(p.env.step_days)} must be > 0")
+        coefficients = {k[7:]: float(v) for k, v in point.items() if k.startswith("growth.")}
+        at = (" (grid point " + ", ".join(f"growth.{k}={v:g}" for k, v in coefficients.items()) + ")"
+              if coefficients else "")
+        for problem in _water_problems(sysc, env_params.forcing, g._replace(**coefficients), ref.day):
+            out_of_range[problem + at] = None
+    for problem in out_of_range:
+        if not allow_out_of_range:
+            raise ValueError(f"{problem}; set system.allow_out_of_range=true to run it anyway")
+        log.warning(f"{problem}; accepted (system.allow_out_of_range=true)")
     return setup
 
 
@@ -307,6 +401,19 @@ def batch(setup: Setup) -> tuple[train.TrainParams, jax.Array, list[dict[str, fl
     return stacked, keys, points
 
 
+def fingerprint(setup: Setup) -> str:
+    """Hash of everything that decides a run's results: its settings, grid and seeds."""
+    from aquajax import checkpoint
+
+    return checkpoint.fingerprint({"settings": describe(setup), "grid": setup.grid,
+                                   "reference": np.asarray(setup.reference.weight).round(6).tolist()})
+
+
+def _as_given(x) -> float:
+    """A float32 leaf as the shortest decimal that rounds to it (0.1, not 0.10000000149011612)."""
+    return float(np.format_float_positional(np.float32(x), unique=True, trim="-"))
+
+
 def describe(setup: Setup) -> dict[str, Any]:
     """A JSON-ready summary of the resolved settings (for outputs and reports)."""
     s = setup.static
@@ -319,10 +426,10 @@ def describe(setup: Setup) -> dict[str, Any]:
         "episode_end": s.episode_end, "max_steps": s.max_steps, "stop_on": s.stop_on,
         "seeds": setup.seeds, "seed": setup.seed, "reference": setup.reference.name,
         "harvest_at_last_bins": setup.harvest_at_last_bins,
-        "baselines": list(setup.baselines.names),
-        "agent": {k: float(v) for k, v in setup.params.agent._asdict().items()},
-        "lam": float(setup.params.env.lam), "step_days": float(setup.params.env.step_days),
-        "growth": {k: float(v) for k, v in setup.params.env.growth._asdict().items()},
+        "baselines": list(setup.baselines.names), "stocking": setup.stocking,
+        "agent": {k: _as_given(v) for k, v in setup.params.agent._asdict().items()},
+        "lam": _as_given(setup.params.env.lam), "step_days": _as_given(setup.params.env.step_days),
+        "growth": {k: _as_given(v) for k, v in setup.params.env.growth._asdict().items()},
         "feed_levels": np.asarray(setup.params.env.feed_levels).round(6).tolist(),
         "temperatures": np.asarray(setup.params.env.temperatures).round(6).tolist(),
     }
