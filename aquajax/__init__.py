@@ -3,12 +3,27 @@
 Modules, in the one direction data flows: ``growth`` (ODE), ``reference``
 (desired trajectories), ``forcing`` (water conditions), ``env`` (cage and tank
 systems), ``discretise`` (state grid), ``rewards``, ``qlearning``, ``train``
-(batched trainer), ``evaluate`` and ``metrics``, ``config`` (Hydra settings),
-``pipeline`` (train + evaluate a setup), ``io``, ``plots``, ``report``, ``cli``,
-``bench``; ``loop`` is the plain-Python oracle of the trainer.
+(batched trainer; ``checkpoint`` its saved state), ``evaluate`` and
+``metrics``, ``baselines`` (optimal control, MPC, dynamic programming, farm
+tables), ``config`` (Hydra settings), ``pipeline`` (train + evaluate a setup),
+``io``, ``provenance``, ``plots``, ``report``, ``cli``, ``bench``; ``loop`` is
+the plain-Python oracle of the trainer; ``gymnax_env`` (optional extra) the
+environments for gymnax agents.
 """
 
-from aquajax import discretise, env, evaluate, forcing, growth, metrics, qlearning, reference, rewards, train
+from aquajax import (
+    baselines,
+    discretise,
+    env,
+    evaluate,
+    forcing,
+    growth,
+    metrics,
+    qlearning,
+    reference,
+    rewards,
+    train,
+)
 from aquajax.env import EnvConfig, EnvParams
 from aquajax.growth import GrowthParams, preset
 from aquajax.train import AgentParams, TrainParams, TrainStatic, fit, make_train
@@ -20,6 +35,7 @@ __all__ = [
     "GrowthParams",
     "TrainParams",
     "TrainStatic",
+    "baselines",
     "discretise",
     "env",
     "evaluate",

@@ -50,11 +50,25 @@ def constant(
     return Forcing(T=full(T), DO=full(DO), UIA=full(UIA))
 
 
-def load_csv(path: str | Path, first_day: int, n_days: int) -> Forcing:
+def columns(path: str | Path) -> list[str]:
+    """The column names of a forcing CSV's header (stripped), or [] if the file is missing."""
+    path = Path(path)
+    if not path.is_file():
+        return []
+    with path.open(newline="") as handle:
+        return [c.strip() for c in (csv.DictReader(handle).fieldnames or [])]
+
+
+def load_csv(path: str | Path, first_day: int, n_days: int, temperature: bool = True) -> Forcing:
     """Water conditions from a CSV (header ``day,temperature`` and optionally ``DO``, ``UIA``).
 
     Values are interpolated linearly to the ``n_days`` days from ``first_day``
     (the culture days); days outside the file's range take its first or last value.
+    A missing ``DO`` or ``UIA`` column means non-limiting values (``DEFAULT_DO``,
+    ``DEFAULT_UIA``). With ``temperature=False`` (tanks, whose temperature is an
+    action) the temperature column may be absent; ``T`` is then ``DEFAULT_TEMPERATURE``.
+    The values are not checked against a growth model's range here
+    (``aquajax.config.resolve`` does that).
 
     Raises:
       ValueError: one line naming the file and the problem.
@@ -65,10 +79,10 @@ def load_csv(path: str | Path, first_day: int, n_days: int) -> Forcing:
     with path.open(newline="") as handle:
         reader = csv.DictReader(handle)
         columns = [c.strip() for c in (reader.fieldnames or [])]
-        for needed in ("day", "temperature"):
+        for needed in ("day", "temperature") if temperature else ("day",):
             if needed not in columns:
                 raise ValueError(f"forcing file {str(path)!r} has no column {needed!r} (columns: {columns})")
-        rows = list(reader)
+        rows = [{k.strip(): v for k, v in row.items() if k} for row in reader]
     names = [c for c in ("day", "temperature", "DO", "UIA") if c in columns]
     data = {c: [] for c in names}
     for line, row in enumerate(rows, start=2):
@@ -86,7 +100,8 @@ def load_csv(path: str | Path, first_day: int, n_days: int) -> Forcing:
         raise ValueError(f"forcing file {str(path)!r}: days must be strictly increasing and non-empty")
     grid = np.arange(first_day, first_day + n_days)
     at = {c: np.interp(grid, days, data[c]) for c in names if c != "day"}
-    return profile(at["temperature"], at.get("DO"), at.get("UIA"))
+    T = at.get("temperature", np.full(len(grid), DEFAULT_TEMPERATURE))
+    return profile(T, at.get("DO"), at.get("UIA"))
 
 
 def profile(T, DO=None, UIA=None) -> Forcing:

@@ -130,10 +130,16 @@ def baseline_summary(result: PointResult) -> dict:
     return {name: row(b) for name, b in result.baselines.items()}
 
 
+def _mean_or_none(x) -> float | None:
+    """Mean over the seeds where the value is defined (finite); None where it is nowhere."""
+    x = np.asarray(x, float)
+    return float(np.mean(x[np.isfinite(x)])) if np.isfinite(x).any() else None
+
+
 def write_baselines(path: Path, result: PointResult) -> dict:
     """baselines.json: each baseline's metrics beside Q-learning's mean over seeds."""
     summary = baseline_summary(result)
-    q = {m: float(np.mean(result.metrics[m])) for m in METRICS}
+    q = {m: _mean_or_none(result.metrics[m]) for m in METRICS}
     q["objective"] = float(np.mean(result.objective))
     payload = {"baselines": summary, "q_learning_mean": q, "point": result.point}
     if result.dp_agreement is not None:

@@ -4,7 +4,7 @@ For an achieved trajectory w_i and the reference w^d_i over the N culture days
 (both including the stocking day):
 
     total food = sum of the daily rations, g per fish
-    FCR        = total food / (final weight - initial weight)
+    FCR        = total food / (final weight - initial weight)   (NaN, undefined, without a gain)
     MAPE       = 100 * mean_i |w_i - w^d_i| / w_i     (%, the paper divides by the achieved w)
     MAPE_ref   = 100 * mean_i |w_i - w^d_i| / w^d_i   (%, the usual definition, reported beside it)
     MAE        = mean_i |w_i - w^d_i|,  RMSE = sqrt(mean_i (w_i - w^d_i)^2), g
@@ -43,8 +43,15 @@ def rmse(w: Array, w_ref: Array) -> Array:
 
 
 def fcr(total_food: Array, w_initial: Array, w_final: Array) -> Array:
-    """Feed conversion ratio: feed given / weight gained (dimensionless)."""
-    return total_food / (w_final - w_initial)
+    """Feed conversion ratio: feed given / weight gained (dimensionless).
+
+    Undefined, and NaN, where the fish did not gain weight (``w_final <= w_initial``):
+    never a negative or infinite ratio. Jittable (no data-dependent branch); the
+    output files write it as ``null`` with the reason (:func:`aquajax.io.metric_summary`).
+    """
+    gain = w_final - w_initial
+    grew = gain > 0
+    return jnp.where(grew, total_food / jnp.where(grew, gain, 1.0), jnp.nan)
 
 
 def summary(w: Array, w_ref: Array, rations: Array) -> dict[str, Array]:

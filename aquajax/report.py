@@ -142,7 +142,7 @@ def _norm(v):
 
 def _mean(rows: list[Row], column: str, where: Callable[[tuple], bool]) -> tuple[float, float, int]:
     """Mean over the matching rows' seeds, its standard error, and the number of seeds."""
-    values = [x for r in rows if where(r.key) for x in r.ours[column]["per_seed"]]
+    values = [x for r in rows if where(r.key) for x in r.ours[column]["per_seed"] if x is not None]
     if not values:
         return math.nan, math.nan, 0
     n = len(values)
@@ -237,7 +237,9 @@ def _best(rows: list[Row], key: tuple) -> tuple[str, str]:
     return (FAILS if verdict == HOLDS else UNRESOLVED), evidence
 
 
-def _fmt(x: float, column: str) -> str:
+def _fmt(x: float | None, column: str) -> str:
+    if x is None:
+        return "n/a"  # e.g. an FCR of fish that gained no weight
     if column == "episodes":
         return f"{x:.0f}"
     if column == "fcr":
@@ -260,8 +262,8 @@ def render(table: str, rows: list[Row], title: str) -> tuple[str, list[list[str]
         md.append("| " + " | ".join(str(k) for k in r.key) + " | "
                   + " | ".join(f"{o} / {p}" for o, p in zip(ours, paper, strict=True)) + f" | {median:.2f} |")
         table_rows.append([str(k) for k in r.key]
-                          + [f"{r.ours[c]['mean']:.6g}" for c in COLUMNS]
-                          + [f"{r.ours[c]['std']:.6g}" for c in COLUMNS]
+                          + [_csv(r.ours[c]["mean"]) for c in COLUMNS]
+                          + [_csv(r.ours[c]["std"]) for c in COLUMNS]
                           + [f"{r.paper[c]}" if r.paper else "" for c in COLUMNS])
     md += _baseline_table(keys, rows)
     md += ["", "## The paper's conclusions", ""]
@@ -297,6 +299,10 @@ def _baseline_table(keys: tuple, rows: list[Row]) -> list[str]:
     return md
 
 
+def _csv(x: float | None) -> str:
+    return "" if x is None else f"{x:.6g}"
+
+
 def _seeds(rows: list[Row]) -> str:
     counts = sorted({len(r.ours["mape"]["per_seed"]) for r in rows})
     return ", ".join(map(str, counts)) or "0"
@@ -316,7 +322,7 @@ def paper_comparison(settings: dict, summary: dict) -> str:
 
     The paper's tables are all tank experiments; its cage experiment (Fig. 5) has no numbers.
     """
-    ours = ", ".join(f"{LABELS[c]} {summary[c]['mean']:.2f}" for c in ("mape", "final_weight", "fcr"))
+    ours = ", ".join(f"{LABELS[c]} {_fmt(summary[c]['mean'], 'mape')}" for c in ("mape", "final_weight", "fcr"))
     if settings["system"] != "tank":
         return (f"ours: {ours}. The paper reports no numbers for cages (Fig. 5 only); "
                 f"its tank Table 4 gives MAPE 4.86-12.87 %, final 351-425 g, FCR 1.02-1.05.")

@@ -404,7 +404,8 @@ class _Progress:
             self.bar.n = done
             self.bar.set_postfix_str(f"stopped {stopped}/{runs}, {rate_text}{eta}, {signal}", refresh=True)
         elif self.calls % self.every == 0 or done >= self.total or stopped == runs:
-            log.info("[aquajax] episodes %d/%d, stopped %d/%d, %s%s, %s", done, self.total, stopped, runs, rate_text, eta, signal)
+            log.info("[aquajax] episodes %d/%d, stopped %d/%d, %s%s, %s",
+                     done, self.total, stopped, runs, rate_text, eta, signal)
 
     def close(self) -> None:
         if self.bar is not None:

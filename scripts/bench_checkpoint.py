@@ -37,13 +37,14 @@ def best(fn, n=5) -> float:
 def main() -> None:
     for runs in (10, 1024):
         leaves, where = state(runs), Path(tempfile.mkdtemp())
-        save = best(lambda i: checkpoint.save(where / "c.npz", leaves, {"fingerprint": "bench"}))
+        save = best(lambda i, where=where, leaves=leaves: checkpoint.save(where / "c.npz", leaves,
+                                                                          {"fingerprint": "bench"}))
         t0 = time.perf_counter()
         checkpoint.load(where / "c.npz")
         load = time.perf_counter() - t0
         ck, tree = ocp.StandardCheckpointer(), {k: jnp.asarray(v) for k, v in leaves.items()}
 
-        def orbax_save(i):
+        def orbax_save(i, ck=ck, where=where, tree=tree):
             ck.save(where / f"orbax{i}", tree)
             ck.wait_until_finished()
 

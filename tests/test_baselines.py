@@ -170,8 +170,8 @@ def test_suite_ordering_on_a_trained_run():
     baseline (undiscounted, same reward); the fine DP at least that of the table DP."""
     from aquajax import pipeline
 
-    setup = config.resolve(config.compose(["mdp=tracking", "reference.last_day=57", "train.episodes=300", "train.seeds=3",
-                                           "train.chunk=100", "discretise.w_max=80"]))
+    setup = config.resolve(config.compose(["mdp=tracking", "reference.last_day=57", "train.episodes=300",
+                                           "train.seeds=3", "train.chunk=100", "discretise.w_max=80"]))
     (result,), _ = pipeline.run(setup, progress=False)
     oracle = result.baselines["oracle"].objective
     slack = 1e-4 * abs(oracle)

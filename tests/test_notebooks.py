@@ -23,5 +23,6 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
 
 
 def test_there_are_notebooks():
-    assert {p.stem for p in NOTEBOOKS} >= {"01_growth_model", "02_cage_and_tank", "03_sensitivity_tables", "04_baselines"}
+    assert {p.stem for p in NOTEBOOKS} >= {"01_growth_model", "02_cage_and_tank", "03_sensitivity_tables",
+                                           "04_baselines"}
     assert os.path.isdir(NOTEBOOKS[0].parent)

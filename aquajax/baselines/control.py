@@ -124,14 +124,19 @@ def tracking_guess(params: env.EnvParams, config: env.EnvConfig) -> Array:
         T = env.exogenous_temperature(state, params)
     DO, UIA = env.water(state, params)
     gain_per_f = growth.psi(1.0, T, DO, g) * growth.v(UIA, g) * w**g.m
-    f = (target - w + params.step_days * growth.k(T, g) * w**g.n) / (params.step_days * gain_per_f)
     f_lo, f_hi = params.feed_levels[0], params.feed_levels[-1]
+    needed = target - w + params.step_days * growth.k(T, g) * w**g.n
+    safe = jnp.where(gain_per_f > 0, gain_per_f, 1.0)
+    f = jnp.where(gain_per_f > 0, needed / (params.step_days * safe), f_lo)  # no growth possible: feed least
     z_f = _logit(jnp.clip(f, f_lo, f_hi), f_lo, f_hi)
     z_T = _logit(T, params.temperatures[0], params.temperatures[-1]) if config.system == "tank" else 0 * T
     return jnp.stack([z_f, z_T], axis=-1).astype(jnp.float32)
 
 
-def oracle(params: env.EnvParams, config: env.EnvConfig, options: SolverOptions = SolverOptions()) -> Plan:
+DEFAULT_SOLVER = SolverOptions()
+
+
+def oracle(params: env.EnvParams, config: env.EnvConfig, options: SolverOptions = DEFAULT_SOLVER) -> Plan:
     """The open-loop schedule that maximises the undiscounted reward of the culture period."""
     _, start = env.reset(None, params)
     z0 = tracking_guess(params, config)
@@ -149,7 +154,7 @@ def mpc(
     params: env.EnvParams,
     config: env.EnvConfig,
     window: int,
-    options: SolverOptions = SolverOptions(),
+    options: SolverOptions = DEFAULT_SOLVER,
     plant: env.EnvParams | None = None,
 ) -> Plan:
     """Model predictive control: re-plan ``window`` days every day from the measured weight.

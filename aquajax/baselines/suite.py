@@ -66,7 +66,8 @@ def check_options(options: Options) -> None:
                         ("search_sweeps", options.search_sweeps)):
         if not (isinstance(value, int) and value >= 1):
             raise ValueError(f"baseline_options.{name}={value!r} must be an integer >= 1")
-    for name, value in (("tol", options.solver.tol), ("mpc_tol", options.mpc_solver.tol), ("dp_tol", options.dp_tol), ("fine_dw", options.fine_dw)):
+    for name, value in (("tol", options.solver.tol), ("mpc_tol", options.mpc_solver.tol),
+                        ("dp_tol", options.dp_tol), ("fine_dw", options.fine_dw)):
         if not (np.isfinite(value) and value > 0):
             raise ValueError(f"baseline_options.{name}={value!r} must be > 0")
     low, high = options.fine_range
@@ -87,6 +88,82 @@ def _result(rollout, seconds, **extra) -> Result:
                   objective=np.asarray(rollout.reward).sum(axis=-1), seconds=seconds, extra=extra)
 
 
+class Problem(NamedTuple):
+    """What every baseline is computed for: the points' environments and the learner's MDP."""
+
+    env_params: env.EnvParams  # leaves (P, ...), one entry per grid point
+    gamma: jax.Array  # (P,), the learner's discount (table DP)
+    temperature: jax.Array  # (P,), the farm baselines' tank temperature, degC
+    config: env.EnvConfig
+    grid: Discretiser
+    episode_end: str
+    max_steps: int | None
+
+
+def _per_point(fn, *args):
+    """``fn`` vmapped over the points and jitted; its output on ``args`` (numpy) and the seconds it took."""
+    return _timed(jax.jit(jax.vmap(fn)), *args)
+
+
+def _oracle(o: Options, pb: Problem) -> Result:
+    plan, s = _per_point(lambda p: control.oracle(p, pb.config, o.solver), pb.env_params)
+    return _result(plan.rollout, s, iterations=plan.iterations)
+
+
+def _mpc(o: Options, pb: Problem) -> Result:
+    plan, s = _per_point(lambda p: control.mpc(p, pb.config, o.mpc_window, o.mpc_solver), pb.env_params)
+    return _result(plan.rollout, s, iterations=plan.iterations)
+
+
+def _table_dp(o: Options, pb: Problem, p: env.EnvParams, gamma: jax.Array):
+    model = dp.table_model(p, pb.config, pb.grid, o.dp_weights_per_bin, pb.episode_end, pb.max_steps)
+    solution = dp.solve_table(model, gamma, o.dp_tol)
+    return evaluate.greedy_rollout(solution.q, p, pb.config, pb.grid), solution
+
+
+def _dp(o: Options, pb: Problem) -> Result:
+    (rollout, solution), s = _per_point(lambda p, g: _table_dp(o, pb, p, g), pb.env_params, pb.gamma)
+    return _result(rollout, s, q=solution.q, iterations=solution.iterations)
+
+
+def _table_search(o: Options, pb: Problem) -> Result:
+    def search(p, g):
+        _, solution = _table_dp(o, pb, p, g)
+        policy = dp.search_table(jnp.argmax(solution.q, axis=-1), p, pb.config, pb.grid, o.search_sweeps)
+        q = jax.nn.one_hot(policy, pb.config.n_actions)
+        return evaluate.greedy_rollout(q, p, pb.config, pb.grid), q
+
+    (rollout, q), s = _per_point(search, pb.env_params, pb.gamma)
+    return _result(rollout, s, q=q)
+
+
+def _dp_fine(o: Options, pb: Problem) -> Result:
+    w_grid = dp.fine_grid(pb.env_params.w_ref, o.fine_dw, *o.fine_range)
+    rollout, s = _per_point(lambda p: dp.fine_rollout(dp.solve_fine(p, pb.config, w_grid), p, pb.config),
+                            pb.env_params)
+    return _result(rollout, s, grid_points=np.full(len(rollout.w), len(w_grid)))
+
+
+def _farm_table(o: Options, pb: Problem) -> Result:
+    upper, percent = (jnp.asarray(x) for x in farm.check_table(o.farm_upper_g, o.farm_percent))
+    rollout, s = _per_point(lambda p, T: farm.table_rollout(p, pb.config, upper, percent, T),
+                            pb.env_params, pb.temperature)
+    return _result(rollout, s)
+
+
+def _constant(o: Options, pb: Problem) -> Result:
+    def constant(p, T):
+        f = farm.constant_level(p, pb.config, T)
+        return farm.constant_rollout(p, pb.config, f, T), f
+
+    (rollout, f), s = _per_point(constant, pb.env_params, pb.temperature)
+    return _result(rollout, s, f=f)
+
+
+_RUNNERS = {"oracle": _oracle, "mpc": _mpc, "dp": _dp, "table_search": _table_search, "dp_fine": _dp_fine,
+            "farm_table": _farm_table, "constant": _constant}
+
+
 def run(
     options: Options,
     env_params: env.EnvParams,
@@ -98,50 +175,6 @@ def run(
 ) -> dict[str, Result]:
     """Every baseline of ``options.names`` for each point (leading axis of ``env_params`` and ``gamma``)."""
     check_options(options)
-    out: dict[str, Result] = {}
-    per_point = lambda fn: jax.jit(jax.vmap(fn))  # noqa: E731
     temperature = jax.vmap(lambda p: farm.tank_temperature(p, options.tank_temperature))(env_params)
-
-    def table_dp(p, g):
-        model = dp.table_model(p, config, grid, options.dp_weights_per_bin, episode_end, max_steps)
-        solution = dp.solve_table(model, g, options.dp_tol)
-        return evaluate.greedy_rollout(solution.q, p, config, grid), solution
-
-    for name in options.names:
-        if name == "oracle":
-            plan, s = _timed(per_point(lambda p: control.oracle(p, config, options.solver)), env_params)
-            out[name] = _result(plan.rollout, s, iterations=plan.iterations)
-        elif name == "mpc":
-            fn = per_point(lambda p: control.mpc(p, config, options.mpc_window, options.mpc_solver))
-            plan, s = _timed(fn, env_params)
-            out[name] = _result(plan.rollout, s, iterations=plan.iterations)
-        elif name == "dp":
-            (rollout, solution), s = _timed(jax.jit(jax.vmap(table_dp)), env_params, gamma)
-            out[name] = _result(rollout, s, q=solution.q, iterations=solution.iterations)
-        elif name == "table_search":
-            def search(p, g):
-                _, solution = table_dp(p, g)
-                policy = dp.search_table(jnp.argmax(solution.q, axis=-1), p, config, grid, options.search_sweeps)
-                q = jax.nn.one_hot(policy, config.n_actions)
-                return evaluate.greedy_rollout(q, p, config, grid), q
-            (rollout, q), s = _timed(jax.jit(jax.vmap(search)), env_params, gamma)
-            out[name] = _result(rollout, s, q=q)
-        elif name == "dp_fine":
-            w_grid = dp.fine_grid(env_params.w_ref, options.fine_dw, *options.fine_range)
-
-            def fine(p):
-                return dp.fine_rollout(dp.solve_fine(p, config, w_grid), p, config)
-            rollout, s = _timed(per_point(fine), env_params)
-            out[name] = _result(rollout, s, grid_points=np.full(len(rollout.w), len(w_grid)))
-        elif name == "farm_table":
-            upper, percent = (jnp.asarray(x) for x in farm.check_table(options.farm_upper_g, options.farm_percent))
-            fn = per_point(lambda p, T: farm.table_rollout(p, config, upper, percent, T))
-            rollout, s = _timed(fn, env_params, temperature)
-            out[name] = _result(rollout, s)
-        elif name == "constant":
-            def constant(p, T):
-                f = farm.constant_level(p, config, T)
-                return farm.constant_rollout(p, config, f, T), f
-            (rollout, f), s = _timed(per_point(constant), env_params, temperature)
-            out[name] = _result(rollout, s, f=f)
-    return out
+    problem = Problem(env_params, gamma, temperature, config, grid, episode_end, max_steps)
+    return {name: _RUNNERS[name](options, problem) for name in options.names}

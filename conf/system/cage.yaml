@@ -8,8 +8,14 @@ n_temp: 1
 temp_min: null
 temp_max: null
 DO: 5.0                    # dissolved oxygen, mg/l (non-limiting; see README on "DO = 0.3")
-UIA: 0.0
-forcing_path: null         # CSV day,temperature[,DO,UIA] per culture day; replaces temperature/DO/UIA above                   # un-ionised ammonia, mg/l (non-limiting)
+UIA: 0.0                   # un-ionised ammonia, mg/l (non-limiting)
+forcing_path: null         # CSV day,temperature[,DO,UIA] per culture day; replaces temperature/DO/UIA above
+                           # (missing DO/UIA columns: non-limiting 5 / 0 mg/l); relative to the launch directory
+# Valid domain of the growth preset: temperature in [Tmin, Tmax], DO > DOmin (sigma = 0 at or below),
+# UIA < UIAmax (v = 0 at or above); thailand: [27.64, 31.76] C, DOmin 0.3, UIAmax 1.4 mg/l. Checked
+# for temperature/DO/UIA and every day of forcing_path; a value outside is an error unless:
+allow_out_of_range: false  # true: accept values outside the domain (what-if runs) with a warning naming each
+stocking: 1000             # fish per cage, a whole number >= 1
 step_days: 1.0             # days of growth integrated per daily decision (authors' code: 7)
 substeps: 1                # integrator sub-steps per decision
 integrator: euler          # euler (the paper) or rk4

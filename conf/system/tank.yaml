@@ -9,7 +9,14 @@ temp_min: 29.6             # Table 3: temperature action space [29.6, 30.7] C
 temp_max: 30.7
 DO: 5.0
 UIA: 0.0
-forcing_path: null         # CSV day,temperature[,DO,UIA] per culture day; replaces temperature/DO/UIA above
+forcing_path: null         # CSV day[,temperature][,DO][,UIA] per culture day; its DO/UIA replace those above
+                           # (missing: non-limiting 5 / 0 mg/l); a temperature column is ignored (warning),
+                           # the temperature being an action; relative to the launch directory
+# Valid domain of the growth preset: DO > DOmin (sigma = 0 at or below), UIA < UIAmax (v = 0 at or
+# above); thailand: DOmin 0.3, UIAmax 1.4 mg/l (temp_min/temp_max must lie in [Tmin, Tmax]).
+# Checked for DO/UIA and every day of forcing_path; a value outside is an error unless:
+allow_out_of_range: false  # true: accept DO/UIA outside the domain (what-if runs) with a warning naming each
+stocking: 1000             # fish per tank, a whole number >= 1
 step_days: 1.0
 substeps: 1
 integrator: euler
