@@ -60,6 +60,8 @@ class Setup(NamedTuple):
     harvest_at_last_bins: bool = False  # evaluation: harvest on reaching the last time and weight bin
     baselines: suite.Options = suite.Options()  # baselines evaluated after training, and their settings
     stocking: int = 1000  # fish per cage or tank (system.stocking), a whole number >= 1
+    train_disturbance: Any = None  # disturbance.Scenario each env of a run draws its cage from, or None
+    train_disturbance_seed: int = 0  # seed of those draws (seed i of the batch: fold_in(key, i))
 
 
 def conf_dir() -> Path:
@@ -266,6 +268,20 @@ def _baselines(cfg: Mapping) -> suite.Options:
     return options
 
 
+def _training_scenario(name: Any):
+    """The disturbance scenario ``train.disturbance`` names (conf/disturbance/<name>.yaml), or None."""
+    if name is None:
+        return None
+    from omegaconf import OmegaConf
+
+    from aquajax import disturbance
+
+    if name not in disturbance.NAMES:
+        raise ValueError(f"train.disturbance={name!r} is unknown; allowed: {list(disturbance.NAMES)} or null")
+    section = OmegaConf.to_container(OmegaConf.load(conf_dir() / "disturbance" / f"{name}.yaml"))
+    return disturbance.from_config(section)
+
+
 def resolve(cfg: Any) -> Setup:
     """Typed, validated settings from a configuration (DictConfig or nested dict)."""
     cfg = _to_dict(cfg)
@@ -307,6 +323,7 @@ def resolve(cfg: Any) -> Setup:
         episodes=_number("train", "episodes", trainc["episodes"], integer=True),
         chunk=_number("train", "chunk", trainc.get("chunk", 250), integer=True),
         episode_end=episode_end, max_steps=max_steps, stop_on=trainc.get("stop_on", "table"),
+        per_env_systems=trainc.get("disturbance") is not None,
     )
     static = static._replace(chunk=min(static.chunk, static.episodes))
     train.check_static(static)
@@ -343,6 +360,8 @@ def resolve(cfg: Any) -> Setup:
                                    (cfg.get("evaluate") or {}).get("harvest_at_last_bins", False)),
         baselines=_baselines(cfg),
         stocking=stocking,
+        train_disturbance=_training_scenario(trainc.get("disturbance")),
+        train_disturbance_seed=_number("train", "disturbance_seed", trainc.get("disturbance_seed", 0), integer=True),
     )
     out_of_range = {}  # message -> None, in order (a grid over growth.* may repeat one)
     for point in grid_points(setup):  # validate every grid point before compiling
@@ -398,7 +417,21 @@ def batch(setup: Setup) -> tuple[train.TrainParams, jax.Array, list[dict[str, fl
     )
     seed_keys = jax.random.split(jax.random.PRNGKey(setup.seed), setup.seeds)
     keys = jnp.tile(seed_keys, (len(points), 1))
+    if setup.static.per_env_systems:
+        stacked = stacked._replace(envs=training_systems(setup, stacked.env, len(points)))
     return stacked, keys, points
+
+
+def training_systems(setup: Setup, nominal: env.EnvParams, n_points: int) -> env.EnvParams:
+    """Each env's own disturbed system, leaves (R, E, ...): seed i draws its E cages from
+    ``fold_in(PRNGKey(train_disturbance_seed), i)``, the same cages at every grid point."""
+    from aquajax import disturbance
+
+    base = jax.random.PRNGKey(setup.train_disturbance_seed)
+    keys = jnp.tile(jax.vmap(lambda i: jax.random.fold_in(base, i))(jnp.arange(setup.seeds)), (n_points, 1))
+    draw = jax.jit(jax.vmap(lambda k, p: disturbance.draw(k, p, setup.train_disturbance, setup.static.n_envs,
+                                                        setup.static.env.system)))
+    return draw(keys, nominal)
 
 
 def fingerprint(setup: Setup) -> str:
@@ -426,7 +459,9 @@ def describe(setup: Setup) -> dict[str, Any]:
         "episode_end": s.episode_end, "max_steps": s.max_steps, "stop_on": s.stop_on,
         "seeds": setup.seeds, "seed": setup.seed, "reference": setup.reference.name,
         "harvest_at_last_bins": setup.harvest_at_last_bins,
-        "baselines": list(setup.baselines.names), "stocking": setup.stocking,
+        "baselines": list(setup.baselines.names),
+        "train_disturbance": None if setup.train_disturbance is None else dict(
+            setup.train_disturbance._asdict(), seed=setup.train_disturbance_seed), "stocking": setup.stocking,
         "agent": {k: _as_given(v) for k, v in setup.params.agent._asdict().items()},
         "lam": _as_given(setup.params.env.lam), "step_days": _as_given(setup.params.env.step_days),
         "growth": {k: _as_given(v) for k, v in setup.params.env.growth._asdict().items()},

@@ -34,7 +34,9 @@ Semantics:
   to an entry (s, a) visited by k envs is alpha times the mean of their k TD
   errors, all computed from the table before the step. With one env this is
   exactly the paper's sequential update. (The count k uses a scratch table as
-  large as the Q-tables, allocated only when ``n_envs > 1``.)
+  large as the Q-tables, allocated only when ``n_envs > 1``.) With
+  ``per_env_systems`` every env steps on its own system (``TrainParams.envs``,
+  e.g. disturbed cages drawn once per run): one table learns from many cages.
 - **Stopping rule** (Algorithm 1): after every episode the greedy policy is
   compared with the one after the previous episode; a run stops once it has
   been unchanged for ``stop_patience`` consecutive episodes (0: never stop
@@ -81,6 +83,7 @@ class TrainStatic(NamedTuple):
     max_steps: int = 335  # steps per episode (the horizon for "fixed"; the cap for "last_bins")
     record_policy_changes: bool = True  # keep the per-episode policy change count
     stop_on: str = "table"  # what the stopping rule compares: STOP_ON
+    per_env_systems: bool = False  # envs step on TrainParams.envs (training under disturbance)
 
 
 class AgentParams(NamedTuple):
@@ -96,8 +99,9 @@ class AgentParams(NamedTuple):
 
 
 class TrainParams(NamedTuple):
-    env: env.EnvParams
+    env: env.EnvParams  # leaves (R, ...): each run's nominal system (evaluation, stopping plan)
     agent: AgentParams
+    envs: env.EnvParams | None = None  # leaves (R, E, ...): each env's own (disturbed) system, or None
 
 
 class TrainState(NamedTuple):
@@ -195,11 +199,11 @@ def make_train(static: TrainStatic):
     cfg, grid = static.env, static.grid
     n_actions, n_states, n_envs = cfg.n_actions, grid.n_states, static.n_envs
     max_feed_actions = (jnp.arange(n_actions) // cfg.n_temp) == cfg.n_feed - 1
-    # env.step for (E, R) arrays: envs share their run's parameters.
-    env_step = jax.vmap(
-        jax.vmap(lambda s, a, p: env.step(None, s, a, p, cfg), in_axes=(0, 0, 0)),
-        in_axes=(0, 0, None),
-    )
+    # env.step for (E, R) arrays: envs share their run's parameters (leaves (R, ...)), or each env
+    # has its own (leaves (R, E, ...), training under disturbance).
+    one_run = jax.vmap(lambda s, a, p: env.step(None, s, a, p, cfg), in_axes=(0, 0, 0))
+    env_step = jax.vmap(one_run, in_axes=(0, 0, None))
+    per_env_step = jax.vmap(one_run, in_axes=(0, 0, 1))
     per_decision = jax.vmap(jax.vmap(qlearning.epsilon_greedy, in_axes=(0, 0, 0)), in_axes=(0, 0, None))
     per_td = jax.vmap(jax.vmap(qlearning.td_error))
 
@@ -223,10 +227,10 @@ def make_train(static: TrainStatic):
         """Greedy policy of every run from (S, A, R) tables -> (S, R)."""
         return qlearning.row_argmax(q, axis=1)
 
-    def advance(w: Array, t: Array, action: Array, env_params: env.EnvParams) -> tuple[Array, Array]:
+    def advance(w: Array, t: Array, action: Array, env_params: env.EnvParams, per_env: bool = False):
         """(weight after the step, reward) of every env (E, R) on step ``t``."""
         env_state = env.EnvState(w=w, t=jnp.full(w.shape, t, jnp.int32), feed=jnp.zeros_like(w))
-        _, nxt, r, _, _ = env_step(env_state, action, env_params)
+        _, nxt, r, _, _ = (per_env_step if per_env else env_step)(env_state, action, env_params)
         return nxt.w, r
 
     def greedy_plan(q: Array, params: TrainParams) -> Array:
@@ -286,13 +290,18 @@ def make_train(static: TrainStatic):
         learning = ~state.stopped
 
         draws = jnp.transpose(draws, (1, 2, 0))  # (steps, E, R)
+        if static.per_env_systems:
+            systems, w0 = params.envs, params.envs.w0.T.astype(jnp.float32)  # (R, E) -> (E, R)
+        else:
+            systems = params.env
+            w0 = jnp.broadcast_to(params.env.w0, (n_envs, n_runs)).astype(jnp.float32)
 
         def day(carry: _StepCarry) -> _StepCarry:
             t, u = carry.t, draws[carry.t]  # (), (E, R)
             s = discretise.state_index(carry.w, t, grid)
             q_s = rows(carry.q, s, runs)
             action = per_decision(q_s, u, p_greedy)
-            w_next, r = advance(carry.w, t, action, params.env)
+            w_next, r = advance(carry.w, t, action, systems, static.per_env_systems)
             terminal, over = env_done(w_next, t + 1)
             q_next = rows(carry.q, discretise.state_index(w_next, t + 1, grid), runs)
             discount = jnp.where(terminal, 0.0, a.gamma)
@@ -307,7 +316,6 @@ def make_train(static: TrainStatic):
         def any_active(carry: _StepCarry) -> Array:
             return (carry.t < static.max_steps) & jnp.any(carry.active)
 
-        w0 = jnp.broadcast_to(params.env.w0, (n_envs, n_runs)).astype(jnp.float32)
         counts = jnp.zeros(state.q.shape if n_envs > 1 else (0,), jnp.float32)
         start = _StepCarry(t=jnp.zeros((), jnp.int32), q=state.q, counts=counts, w=w0,
                            active=jnp.ones((n_envs, n_runs), bool))

@@ -5,6 +5,7 @@ defaults:
   - system: cage
   - growth: thailand
   - reward: l2
+  - disturbance: none
   - mdp: tuned             # tuned | tracking | literal | authors_code: see README "Reproducing the paper"
 
 experiment: null           # name of the experiment (set by conf/experiment/*.yaml)
@@ -36,6 +37,8 @@ train:
   episodes: 15000          # maximum episodes per run (Table 3: 15000 cages, 30000 tanks)
   seeds: 10                # independent runs trained together in one vmapped call
   envs_per_run: 1          # envs feeding one table; 1 = the paper's sequential algorithm
+  disturbance: null        # training under disturbance: each env its own cage drawn from conf/disturbance/<name>.yaml (e.g. all)
+  disturbance_seed: 0      # seed of those cages (seed i of the batch draws from fold_in(PRNGKey(this), i))
   chunk: 250               # episodes per jitted chunk (progress is reported between chunks)
   episode_end: fixed       # fixed culture period, or last_bins (authors' code: last time and weight bin)
   max_steps: null          # steps per episode; null = the culture period (required to exceed it for last_bins)

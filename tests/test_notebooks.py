@@ -14,6 +14,9 @@ NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.py"))
 def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("AQUAJAX_NB_EPISODES", "20")
     monkeypatch.setenv("AQUAJAX_NB_SEEDS", "2")
+    monkeypatch.setenv("AQUAJAX_NB_CAGES", "16")
+    monkeypatch.setenv("AQUAJAX_NB_MPC_CAGES", "2")
+    monkeypatch.setenv("AQUAJAX_NB_SCENARIOS", "none,all")
     notebook = jupytext.read(path)
     NotebookClient(notebook, timeout=600, kernel_name="python3",
                    resources={"metadata": {"path": str(path.parent)}}).execute()
@@ -24,5 +27,5 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
 
 def test_there_are_notebooks():
     assert {p.stem for p in NOTEBOOKS} >= {"01_growth_model", "02_cage_and_tank", "03_sensitivity_tables",
-                                           "04_baselines"}
+                                           "04_baselines", "05_robustness"}
     assert os.path.isdir(NOTEBOOKS[0].parent)

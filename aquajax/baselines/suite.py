@@ -139,9 +139,12 @@ def _table_search(o: Options, pb: Problem) -> Result:
 
 def _dp_fine(o: Options, pb: Problem) -> Result:
     w_grid = dp.fine_grid(pb.env_params.w_ref, o.fine_dw, *o.fine_range)
-    rollout, s = _per_point(lambda p: dp.fine_rollout(dp.solve_fine(p, pb.config, w_grid), p, pb.config),
-                            pb.env_params)
-    return _result(rollout, s, grid_points=np.full(len(rollout.w), len(w_grid)))
+    def fine(p):
+        solution = dp.solve_fine(p, pb.config, w_grid)
+        return dp.fine_rollout(solution, p, pb.config), solution.value
+
+    (rollout, value), s = _per_point(fine, pb.env_params)
+    return _result(rollout, s, value=value, w_grid=np.asarray(w_grid))
 
 
 def _farm_table(o: Options, pb: Problem) -> Result:

@@ -1,0 +1,262 @@
+"""Every policy of a finished run on thousands of disturbed cages (or tanks): distributions, not one run.
+
+    aquajax-robustness RUN_DIR disturbance=all cages=4096 seed=0
+
+The policies are those of the run: each seed's greedy Q-table (acting on the
+weight measured each day), and the baselines recomputed on the run's nominal
+model: the oracle's open-loop schedule, MPC re-planning every day from the
+measured weight with the nominal model, the DP and searched tables, the
+fine-grid DP's value function, the farm feeding table and the constant
+ration. Each is rolled out on the same ``cages`` disturbed systems
+(:mod:`aquajax.disturbance`, one draw per cage from ``seed``), in one
+``vmap``. MPC solves an optimisation every day for every cage, so it runs on
+the first ``mpc_cages`` of them (default 32; its cost is printed).
+
+Writes ``RUN_DIR/robustness/<scenario>/robustness.json`` (per policy: mean,
+std and the 5/25/50/75/95 % percentiles of MAPE, final weight, total feed and
+FCR, and the share of cages whose final weight is within 5 % of the target)
+and ``robustness.png``, and prints a one-screen table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from aquajax import config, disturbance, env, evaluate, metrics
+from aquajax.baselines import control, dp, farm, suite
+
+PERCENTILES = (5, 25, 50, 75, 95)
+REPORTED = ("mape", "final_weight", "total_food", "fcr")
+WITHIN = 0.05  # a cage "reaches the target" when its final weight is within 5 % of the reference's
+
+
+class Outcome(NamedTuple):
+    metrics: dict  # name -> (N,) values over the disturbed cages (METRICS, FCR NaN where undefined)
+    seconds: float  # wall time of the policy's rollouts, compilation included
+    cages: int
+
+
+def _score(rollout: evaluate.Rollout) -> dict:
+    return metrics.summary(rollout.w, rollout.w_ref, rollout.ration)
+
+
+def _timed_over(fn, plants: env.EnvParams) -> Outcome:
+    t0 = time.perf_counter()
+    out = jax.block_until_ready(fn(plants))
+    n = int(np.shape(plants.w0)[0])
+    return Outcome({k: np.asarray(v) for k, v in out.items()}, time.perf_counter() - t0, n)
+
+
+def policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options | None = None) -> dict:
+    """Name -> jitted function(plants, leaves (N, ...)) -> metrics dict (N,), for every policy of a run.
+
+    ``q_tables``: (seeds, S, A) trained tables. The baselines of ``options.names`` are
+    recomputed on the setup's nominal model first (once; reuse the result across scenarios).
+    """
+    return {name: jax.jit(jax.vmap(fn)) for name, fn in _policies(setup, q_tables, options).items()}
+
+
+def _policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options | None) -> dict:
+    options = setup.baselines if options is None else options
+    nominal, cfg, grid = setup.params.env, setup.static.env, setup.static.grid
+    out = {}
+    for i, q in enumerate(np.asarray(q_tables)):
+        out[f"q_seed{i}"] = lambda plant, q=jnp.asarray(q): _score(evaluate.greedy_rollout(q, plant, cfg, grid))
+    found = suite.run(options._replace(names=tuple(n for n in options.names if n != "mpc")),
+                      jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], nominal),
+                      jnp.asarray(setup.params.agent.gamma)[None], cfg, grid,
+                      setup.static.episode_end, setup.static.max_steps)
+    if "oracle" in found:
+        plan = found["oracle"].rollout
+        f_plan, T_plan = jnp.asarray(plan.f[0]), jnp.asarray(plan.T[0])
+
+        def open_loop(plant):
+            follow = lambda m, s: (m, f_plan[s.t], T_plan[s.t])  # noqa: E731
+            return _score(evaluate.control_rollout(follow, None, plant, cfg)[0])
+
+        out["oracle"] = open_loop
+    for name in ("dp", "table_search"):
+        if name in found:
+            q = jnp.asarray(found[name].extra["q"][0])
+            out[name] = lambda plant, q=q: _score(evaluate.greedy_rollout(q, plant, cfg, grid))
+    if "dp_fine" in found:
+        solution = dp.FineSolution(w_grid=jnp.asarray(found["dp_fine"].extra["w_grid"]),
+                                   value=jnp.asarray(found["dp_fine"].extra["value"][0]))
+        out["dp_fine"] = lambda plant: _score(dp.fine_rollout(solution, nominal, cfg, plant))
+    T_farm = farm.tank_temperature(nominal, options.tank_temperature)
+    if "farm_table" in found:
+        upper, percent = (jnp.asarray(x) for x in farm.check_table(options.farm_upper_g, options.farm_percent))
+        out["farm_table"] = lambda plant: _score(farm.table_rollout(nominal, cfg, upper, percent, T_farm, plant))
+    if "constant" in found:
+        f_const = jnp.asarray(found["constant"].extra["f"][0])
+        out["constant"] = lambda plant: _score(farm.constant_rollout(nominal, cfg, f_const, T_farm, plant))
+    if "mpc" in options.names:
+        out["mpc"] = lambda plant: _score(
+            control.mpc(nominal, cfg, options.mpc_window, options.mpc_solver, plant=plant).rollout)
+    return out
+
+
+def evaluate_policies(
+    setup: config.Setup, fns: dict, scenario: disturbance.Scenario, cages: int, seed: int, mpc_cages: int = 32,
+) -> tuple[dict[str, Outcome], env.EnvParams]:
+    """Roll every policy of ``fns`` (from :func:`policies`) out on ``cages`` systems disturbed by
+    ``scenario`` (drawn from ``seed``); MPC on the first ``mpc_cages`` of them."""
+    plants = disturbance.draw(jax.random.PRNGKey(seed), setup.params.env, scenario, cages,
+                              setup.static.env.system)
+    out = {}
+    for name, fn in fns.items():
+        if name == "mpc" and mpc_cages == 0:
+            continue
+        subset = plants if name != "mpc" else jax.tree_util.tree_map(lambda x: x[:mpc_cages], plants)
+        out[name] = _timed_over(fn, subset)
+    return out, plants
+
+
+def summarise(outcome: Outcome, target: float) -> dict:
+    """Mean, std and percentiles of the reported metrics, and the share within 5 % of ``target``."""
+    row = {"cages": outcome.cages, "seconds": outcome.seconds}
+    for name in REPORTED:
+        x = np.asarray(outcome.metrics[name], float)
+        x = x[np.isfinite(x)]
+        row[name] = (dict(mean=float(np.mean(x)), std=float(np.std(x)),
+                          **{f"p{p}": float(v) for p, v in zip(PERCENTILES, np.percentile(x, PERCENTILES),
+                                                              strict=True)})
+                     if x.size else None)
+        if name == "fcr" and x.size < outcome.cages:
+            row["fcr_undefined_cages"] = int(outcome.cages - x.size)
+    final = np.asarray(outcome.metrics["final_weight"], float)
+    row["share_within_5pct"] = float(np.mean(np.abs(final - target) <= WITHIN * target))
+    return row
+
+
+def table(rows: dict[str, dict], scenario: str) -> str:
+    """One screen: per policy the median and 5-95 % range of MAPE, median final weight and feed."""
+    lines = [f"[aquajax] robustness under disturbance={scenario} (median, 5-95 % over cages):",
+             f"  {'policy':<16}{'cages':>6}{'MAPE %':>9}{'5-95 %':>17}{'final g':>9}{'feed g':>9}"
+             f"{'within 5 %':>11}{'s':>7}"]
+    for name, r in rows.items():
+        m = r["mape"]
+        lines.append(f"  {name:<16}{r['cages']:>6}{m['p50']:>9.2f}{m['p5']:>8.2f} - {m['p95']:<7.2f}"
+                     f"{r['final_weight']['p50']:>9.1f}{r['total_food']['p50']:>9.1f}"
+                     f"{100 * r['share_within_5pct']:>10.0f}%{r['seconds']:>7.1f}")
+    return "\n".join(lines)
+
+
+def figure(outcomes: dict[str, Outcome], scenario: str):
+    """MAPE and final weight distributions of every policy, side by side (box plots)."""
+    import matplotlib.pyplot as plt
+
+    names = list(outcomes)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 0.35 * len(names) + 2))
+    for ax, metric, label in ((axes[0], "mape", "MAPE % (log scale)"), (axes[1], "final_weight", "final weight g")):
+        data = [np.asarray(outcomes[n].metrics[metric], float) for n in names]
+        ax.boxplot([d[np.isfinite(d)] for d in data], orientation="horizontal", whis=(5, 95), showfliers=False)
+        ax.set_yticks(range(1, len(names) + 1), names)
+        ax.set_xlabel(label)
+        if metric == "mape":
+            ax.set_xscale("log")
+    fig.suptitle(f"every policy on disturbed systems: disturbance={scenario} (boxes 25-75 %, whiskers 5-95 %)")
+    fig.tight_layout()
+    return fig
+
+
+def load_run(run_dir: Path) -> tuple[config.Setup, np.ndarray]:
+    """The setup and trained tables of a finished run directory (or one grid point's directory)."""
+    from omegaconf import OmegaConf
+
+    run_dir = Path(run_dir)
+    tables = run_dir / "q_tables.npz"
+    hydra_dir = next((d / ".hydra" for d in (run_dir, run_dir.parent) if (d / ".hydra" / "config.yaml").is_file()),
+                     None)
+    if not tables.is_file() or hydra_dir is None:
+        raise ValueError(f"{run_dir} is not a finished aquajax run directory (needs q_tables.npz and .hydra/)")
+    cfg = OmegaConf.to_container(OmegaConf.load(hydra_dir / "config.yaml"), resolve=True)
+    point = json.loads((run_dir / "metrics.json").read_text()).get("point") or {}
+    cfg["grid"] = {}
+    setup = config.resolve(cfg)
+    setup = setup._replace(params=config.apply_point(setup.params, point))
+    with np.load(tables) as data:
+        return setup, data["q"]
+
+
+def run(run_dir: Path, scenario_name: str, overrides: dict, cages: int, seed: int, mpc_cages: int) -> Path:
+    """Evaluate a run's policies under a scenario; write robustness.json and .png; return the directory."""
+    from omegaconf import OmegaConf
+
+    if scenario_name not in disturbance.NAMES:
+        raise ValueError(f"unknown disturbance {scenario_name!r}; allowed: {list(disturbance.NAMES)}")
+    if cages < 1 or mpc_cages < 0:
+        raise ValueError(f"cages={cages} must be >= 1 and mpc_cages={mpc_cages} >= 0")
+    section = OmegaConf.to_container(OmegaConf.load(config.conf_dir() / "disturbance" / f"{scenario_name}.yaml"))
+    scenario = disturbance.from_config(dict(section, **overrides))
+    setup, q = load_run(run_dir)
+    if mpc_cages == 0:
+        setup = setup._replace(baselines=setup.baselines._replace(
+            names=tuple(n for n in setup.baselines.names if n != "mpc")))
+    outcomes, _ = evaluate_policies(setup, policies(setup, q), scenario, cages, seed, mpc_cages)
+    target = float(np.asarray(setup.params.env.w_ref)[setup.static.env.horizon])
+    rows = {name: summarise(o, target) for name, o in outcomes.items()}
+    where = Path(run_dir) / "robustness" / scenario_name
+    where.mkdir(parents=True, exist_ok=True)
+    payload = {"scenario": scenario._asdict(), "cages": cages, "seed": seed, "target_final_weight": target,
+               "policies": rows}
+    (where / "robustness.json").write_text(json.dumps(payload, indent=2) + "\n")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from aquajax import plots
+
+    plots.save(figure(outcomes, scenario_name), where / "robustness.png")
+    print(table(rows, scenario_name))
+    print(f"[aquajax] wrote {where / 'robustness.json'} and robustness.png")
+    return where
+
+
+def _parse(argv: list[str] | None):
+    parser = argparse.ArgumentParser(
+        prog="aquajax-robustness",
+        description="Every policy of a finished run on many disturbed cages or tanks.",
+        epilog="example: aquajax-robustness outputs/2026-12-14/06-30-00 disturbance=all cages=4096 seed=0; "
+               "override a scenario's value with disturbance.<field>=value (see conf/disturbance/).")
+    parser.add_argument("run_dir", type=Path, help="a finished aquajax-train run directory (or a point_NNN/ of a grid)")
+    parser.add_argument("settings", nargs="*", help="disturbance=NAME cages=N seed=S mpc_cages=M disturbance.FIELD=V")
+    args = parser.parse_args(argv)
+    opts = {"disturbance": "all", "cages": "4096", "seed": "0", "mpc_cages": "32"}
+    fields = {}
+    for item in args.settings:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"setting {item!r} must be key=value")
+        if key.startswith("disturbance."):
+            fields[key.split(".", 1)[1]] = float(value)
+        elif key in opts:
+            opts[key] = value
+        else:
+            raise ValueError(f"unknown setting {key!r}; allowed: {sorted(opts)} or disturbance.<field>")
+    try:
+        numbers = {k: int(opts[k]) for k in ("cages", "seed", "mpc_cages")}
+    except ValueError as err:
+        raise ValueError(f"cages, seed and mpc_cages must be whole numbers ({err})") from None
+    return args.run_dir, opts["disturbance"], fields, numbers
+
+
+def main(argv: list[str] | None = None) -> None:
+    try:
+        run_dir, name, fields, n = _parse(argv)
+        run(run_dir, name, fields, n["cages"], n["seed"], n["mpc_cages"])
+    except ValueError as err:
+        print(f"aquajax-robustness: error: {err}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,98 @@
+"""Robustness: every policy on disturbed cages; disturbance=none reproduces the run; training under
+disturbance with zero spread is the nominal training."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from aquajax import config, disturbance, pipeline, robustness
+
+TINY = ["reference.last_day=57", "discretise.w_max=80", "train.episodes=200", "train.seeds=2", "train.chunk=100",
+        "output.progress=false"]
+
+
+def _scenario(name):
+    return disturbance.from_config(OmegaConf.to_container(OmegaConf.load(config.conf_dir() / "disturbance"
+                                                                         / f"{name}.yaml")))
+
+
+@pytest.fixture(scope="module")
+def trained():
+    setup = config.resolve(config.compose(TINY + ["baselines=[oracle,dp,farm_table,constant,mpc]"]))
+    (result,), _ = pipeline.run(setup, progress=False)
+    return setup, result
+
+
+def test_no_disturbance_reproduces_the_runs_own_metrics(trained):
+    setup, result = trained
+    fns = robustness.policies(setup, result.q)
+    outcomes, _ = robustness.evaluate_policies(setup, fns, _scenario("none"), cages=8, seed=0, mpc_cages=2)
+    for i in range(setup.seeds):
+        for name in ("mape", "final_weight", "total_food"):
+            np.testing.assert_array_equal(outcomes[f"q_seed{i}"].metrics[name], result.metrics[name][i])
+    for name in ("oracle", "dp", "farm_table", "constant", "mpc"):  # recomputed: equal to solver rounding
+        np.testing.assert_allclose(outcomes[name].metrics["mape"], result.baselines[name].metrics["mape"],
+                                   rtol=1e-4)
+    assert outcomes["mpc"].cages == 2 and outcomes["oracle"].cages == 8
+
+
+def test_disturbed_cages_spread_and_summaries_agree_with_numpy(trained):
+    setup, result = trained
+    fns = robustness.policies(setup, result.q)
+    outcomes, _ = robustness.evaluate_policies(setup, fns, _scenario("all"), cages=64, seed=1, mpc_cages=0)
+    target = float(setup.params.env.w_ref[-1])
+    for name, o in outcomes.items():
+        x = o.metrics["final_weight"]
+        assert np.std(x) > 0, name  # the cages differ
+        row = robustness.summarise(o, target)
+        np.testing.assert_allclose([row["final_weight"][f"p{p}"] for p in robustness.PERCENTILES],
+                                   np.percentile(x, robustness.PERCENTILES))
+        assert row["share_within_5pct"] == pytest.approx(np.mean(np.abs(x - target) <= 0.05 * target))
+    again, _ = robustness.evaluate_policies(setup, fns, _scenario("all"), cages=64, seed=1, mpc_cages=0)
+    np.testing.assert_array_equal(again["q_seed0"].metrics["mape"], outcomes["q_seed0"].metrics["mape"])
+
+
+def test_training_under_a_zero_spread_disturbance_is_nominal_training():
+    base = ["train.episodes=100", "train.seeds=2", "train.chunk=50", "baselines=[]", "train.envs_per_run=3"]
+    (nominal,), _ = pipeline.run(config.resolve(config.compose(base)), progress=False)
+    (zero,), _ = pipeline.run(config.resolve(config.compose(base + ["train.disturbance=none"])), progress=False)
+    np.testing.assert_array_equal(nominal.q, zero.q)
+    (disturbed,), _ = pipeline.run(config.resolve(config.compose(base + ["train.disturbance=all"])), progress=False)
+    assert not np.array_equal(nominal.q, disturbed.q)
+    with pytest.raises(ValueError, match="train.disturbance='storm' is unknown"):
+        config.resolve(config.compose(base + ["train.disturbance=storm"]))
+
+
+def _robustness_cli(args, cwd):
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    return subprocess.run([sys.executable, "-m", "aquajax.robustness", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_robustness_command_on_a_run_directory(tmp_path):
+    run = tmp_path / "run"
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    train = subprocess.run([sys.executable, "-m", "aquajax.cli", *TINY, "baselines=[oracle,constant]",
+                            "output.figures=false", f"hydra.run.dir={run}"], cwd=tmp_path, env=env,
+                           capture_output=True, text=True, timeout=300)
+    assert train.returncode == 0, train.stderr
+    proc = _robustness_cli([str(run), "disturbance=temperature", "cages=32", "seed=3", "mpc_cages=0"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "robustness under disturbance=temperature" in proc.stdout
+    payload = json.loads((run / "robustness" / "temperature" / "robustness.json").read_text())
+    assert (run / "robustness" / "temperature" / "robustness.png").is_file()
+    assert set(payload["policies"]) == {"q_seed0", "q_seed1", "oracle", "constant"}
+    for row in payload["policies"].values():
+        for metric in ("mape", "final_weight", "total_food", "fcr"):
+            assert set(row[metric]) == {"mean", "std", "p5", "p25", "p50", "p75", "p95"}
+        assert 0 <= row["share_within_5pct"] <= 1 and row["cages"] == 32
+    bad = _robustness_cli([str(run), "disturbance=storm"], tmp_path)
+    assert bad.returncode == 2 and "unknown disturbance 'storm'" in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1
+    missing = _robustness_cli([str(tmp_path / "nowhere")], tmp_path)
+    assert missing.returncode == 2 and "not a finished aquajax run directory" in missing.stderr
