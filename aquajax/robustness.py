@@ -56,6 +56,12 @@ def _timed_over(fn, plants: env.EnvParams) -> Outcome:
     return Outcome({k: np.asarray(v) for k, v in out.items()}, time.perf_counter() - t0, n)
 
 
+def _table_policy(q: np.ndarray, cfg: env.EnvConfig, grid):
+    """A table's greedy policy acting on the weight measured each day."""
+    table = jnp.asarray(q)
+    return lambda plant: _score(evaluate.greedy_rollout(table, plant, cfg, grid))
+
+
 def policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options | None = None) -> dict:
     """Name -> jitted function(plants, leaves (N, ...)) -> metrics dict (N,), for every policy of a run.
 
@@ -70,7 +76,7 @@ def _policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options 
     nominal, cfg, grid = setup.params.env, setup.static.env, setup.static.grid
     out = {}
     for i, q in enumerate(np.asarray(q_tables)):
-        out[f"q_seed{i}"] = lambda plant, q=jnp.asarray(q): _score(evaluate.greedy_rollout(q, plant, cfg, grid))
+        out[f"q_seed{i}"] = _table_policy(q, cfg, grid)
     found = suite.run(options._replace(names=tuple(n for n in options.names if n != "mpc")),
                       jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], nominal),
                       jnp.asarray(setup.params.agent.gamma)[None], cfg, grid,
@@ -86,8 +92,7 @@ def _policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options 
         out["oracle"] = open_loop
     for name in ("dp", "table_search"):
         if name in found:
-            q = jnp.asarray(found[name].extra["q"][0])
-            out[name] = lambda plant, q=q: _score(evaluate.greedy_rollout(q, plant, cfg, grid))
+            out[name] = _table_policy(found[name].extra["q"][0], cfg, grid)
     if "dp_fine" in found:
         solution = dp.FineSolution(w_grid=jnp.asarray(found["dp_fine"].extra["w_grid"]),
                                    value=jnp.asarray(found["dp_fine"].extra["value"][0]))
