@@ -268,18 +268,14 @@ def _baselines(cfg: Mapping) -> suite.Options:
     return options
 
 
-def _training_scenario(name: Any):
-    """The disturbance scenario ``train.disturbance`` names (conf/disturbance/<name>.yaml), or None."""
-    if name is None:
-        return None
-    from omegaconf import OmegaConf
-
+def _training_scenario(cfg: Mapping):
+    """The scenario each env's cage is drawn from (the ``disturbance`` section) when
+    ``train.disturbance`` is true, else None."""
     from aquajax import disturbance
 
-    if name not in disturbance.NAMES:
-        raise ValueError(f"train.disturbance={name!r} is unknown; allowed: {list(disturbance.NAMES)} or null")
-    section = OmegaConf.to_container(OmegaConf.load(conf_dir() / "disturbance" / f"{name}.yaml"))
-    return disturbance.from_config(section)
+    if not _flag("train", "disturbance", (cfg.get("train") or {}).get("disturbance", False)):
+        return None
+    return disturbance.from_config(cfg.get("disturbance"))
 
 
 def resolve(cfg: Any) -> Setup:
@@ -323,7 +319,7 @@ def resolve(cfg: Any) -> Setup:
         episodes=_number("train", "episodes", trainc["episodes"], integer=True),
         chunk=_number("train", "chunk", trainc.get("chunk", 250), integer=True),
         episode_end=episode_end, max_steps=max_steps, stop_on=trainc.get("stop_on", "table"),
-        per_env_systems=trainc.get("disturbance") is not None,
+        per_env_systems=trainc.get("disturbance", False) is True,
     )
     static = static._replace(chunk=min(static.chunk, static.episodes))
     train.check_static(static)
@@ -360,7 +356,7 @@ def resolve(cfg: Any) -> Setup:
                                    (cfg.get("evaluate") or {}).get("harvest_at_last_bins", False)),
         baselines=_baselines(cfg),
         stocking=stocking,
-        train_disturbance=_training_scenario(trainc.get("disturbance")),
+        train_disturbance=_training_scenario(cfg),
         train_disturbance_seed=_number("train", "disturbance_seed", trainc.get("disturbance_seed", 0), integer=True),
     )
     out_of_range = {}  # message -> None, in order (a grid over growth.* may repeat one)

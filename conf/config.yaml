@@ -37,7 +37,7 @@ train:
   episodes: 15000          # maximum episodes per run (Table 3: 15000 cages, 30000 tanks)
   seeds: 10                # independent runs trained together in one vmapped call
   envs_per_run: 1          # envs feeding one table; 1 = the paper's sequential algorithm
-  disturbance: null        # training under disturbance: each env its own cage drawn from conf/disturbance/<name>.yaml (e.g. all)
+  disturbance: false       # true: each env trains on its own cage drawn from the disturbance scenario (disturbance=all)
   disturbance_seed: 0      # seed of those cages (seed i of the batch draws from fold_in(PRNGKey(this), i))
   chunk: 250               # episodes per jitted chunk (progress is reported between chunks)
   episode_end: fixed       # fixed culture period, or last_bins (authors' code: last time and weight bin)

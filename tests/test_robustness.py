@@ -60,12 +60,15 @@ def test_disturbed_cages_spread_and_summaries_agree_with_numpy(trained):
 def test_training_under_a_zero_spread_disturbance_is_nominal_training():
     base = ["train.episodes=100", "train.seeds=2", "train.chunk=50", "baselines=[]", "train.envs_per_run=3"]
     (nominal,), _ = pipeline.run(config.resolve(config.compose(base)), progress=False)
-    (zero,), _ = pipeline.run(config.resolve(config.compose(base + ["train.disturbance=none"])), progress=False)
+    zero_setup = config.resolve(config.compose(base + ["train.disturbance=true"]))  # the `none` scenario
+    assert zero_setup.static.per_env_systems
+    (zero,), _ = pipeline.run(zero_setup, progress=False)
     np.testing.assert_array_equal(nominal.q, zero.q)
-    (disturbed,), _ = pipeline.run(config.resolve(config.compose(base + ["train.disturbance=all"])), progress=False)
+    (disturbed,), _ = pipeline.run(config.resolve(config.compose(base + ["disturbance=all", "train.disturbance=true"])),
+                                   progress=False)
     assert not np.array_equal(nominal.q, disturbed.q)
-    with pytest.raises(ValueError, match="train.disturbance='storm' is unknown"):
-        config.resolve(config.compose(base + ["train.disturbance=storm"]))
+    with pytest.raises(ValueError, match="train.disturbance='yes' must be true or false"):
+        config.resolve(config.compose(base + ["train.disturbance=yes"]))
 
 
 def _robustness_cli(args, cwd):
