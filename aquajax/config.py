@@ -273,7 +273,8 @@ def _training_scenario(cfg: Mapping):
     ``train.disturbance`` is true, else None."""
     from aquajax import disturbance
 
-    if not _flag("train", "disturbance", (cfg.get("train") or {}).get("disturbance", False)):
+    flag = (cfg.get("train") or {}).get("disturbance")
+    if flag is None or not _flag("train", "disturbance", flag):  # None: a run directory of an older aquajax
         return None
     return disturbance.from_config(cfg.get("disturbance"))
 
