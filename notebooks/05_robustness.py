@@ -21,8 +21,8 @@
 #
 # Settings from the environment: `AQUAJAX_NB_EPISODES` (default: each experiment's),
 # `AQUAJAX_NB_SEEDS` (default 10), `AQUAJAX_NB_CAGES` (default 4096), `AQUAJAX_NB_MPC_CAGES`
-# (default 32), `AQUAJAX_NB_SCENARIOS` (default all, comma-separated). CI runs it with a few
-# episodes, cages and scenarios.
+# (default 32), `AQUAJAX_NB_SCENARIOS` (default all, comma-separated), `AQUAJAX_NB_BASELINES`
+# (default all, comma-separated). CI runs it with a few episodes, cages, scenarios and baselines.
 
 # %%
 import os
@@ -38,6 +38,7 @@ seeds = int(os.environ.get("AQUAJAX_NB_SEEDS", "10"))
 cages = int(os.environ.get("AQUAJAX_NB_CAGES", "4096"))
 mpc_cages = int(os.environ.get("AQUAJAX_NB_MPC_CAGES", "32"))
 scenarios = tuple(os.environ.get("AQUAJAX_NB_SCENARIOS", ",".join(disturbance.NAMES)).split(","))
+baselines = os.environ.get("AQUAJAX_NB_BASELINES")  # comma-separated subset; default: all of the run's
 
 
 def trained(overrides):
@@ -46,7 +47,8 @@ def trained(overrides):
         overrides.append(f"train.episodes={episodes}")
     setup = config.resolve(config.compose(overrides))
     (result,), _ = pipeline.run(setup, progress=False)
-    return setup._replace(baselines=config.resolve(config.compose([])).baselines), result.q
+    chosen = [f"baselines=[{baselines}]"] if baselines else []
+    return setup._replace(baselines=config.resolve(config.compose(chosen)).baselines), result.q
 
 
 def scenario(name):

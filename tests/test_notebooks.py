@@ -17,6 +17,7 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("AQUAJAX_NB_CAGES", "16")
     monkeypatch.setenv("AQUAJAX_NB_MPC_CAGES", "2")
     monkeypatch.setenv("AQUAJAX_NB_SCENARIOS", "none,all")
+    monkeypatch.setenv("AQUAJAX_NB_BASELINES", "oracle,dp_fine,constant,mpc")
     notebook = jupytext.read(path)
     NotebookClient(notebook, timeout=600, kernel_name="python3",
                    resources={"metadata": {"path": str(path.parent)}}).execute()
