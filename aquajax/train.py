@@ -396,7 +396,8 @@ class _Progress:
             self.bar = tqdm(total=total, initial=start, unit="ep", desc="[aquajax] training", file=sys.stderr)
         self.t_steady, self.steady_from, self.calls = None, start, 0
 
-    def update(self, done: int, stopped: int, runs: int, signal: str) -> None:
+    def update(self, done: int, stopped: int, runs: int, signal: Callable[[], str]) -> None:
+        """Report after a chunk; ``signal()`` (the learning signal) is computed only when shown."""
         self.calls += 1
         now = time.perf_counter()
         if self.t_steady is None:  # first chunk of this call: compilation
@@ -410,10 +411,10 @@ class _Progress:
         eta = "" if not rate else f", ETA {(self.total - done) / rate:.0f} s"
         if self.bar is not None:
             self.bar.n = done
-            self.bar.set_postfix_str(f"stopped {stopped}/{runs}, {rate_text}{eta}, {signal}", refresh=True)
+            self.bar.set_postfix_str(f"stopped {stopped}/{runs}, {rate_text}{eta}, {signal()}", refresh=True)
         elif self.calls % self.every == 0 or done >= self.total or stopped == runs:
             log.info("[aquajax] episodes %d/%d, stopped %d/%d, %s%s, %s",
-                     done, self.total, stopped, runs, rate_text, eta, signal)
+                     done, self.total, stopped, runs, rate_text, eta, signal())
 
     def close(self) -> None:
         if self.bar is not None:
@@ -483,7 +484,8 @@ def fit(
                 ckpt.save(checkpoint, _state_leaves(state, np.concatenate(logs, axis=1), i + 1),
                           {"fingerprint": fingerprint})
             done = int(np.asarray(state.episode).max())
-            bar.update(done, int(np.asarray(state.stopped).sum()), n_runs, probe(state) if probe else "")
+            bar.update(done, int(np.asarray(state.stopped).sum()), n_runs,
+                       (lambda s=state: probe(s)) if probe else (lambda: ""))
             finished = i + 1 == n_chunks or bool(np.all(np.asarray(state.stopped)))
             if should_stop is not None and should_stop() and not finished:
                 raise Interrupted(done, static.episodes, checkpoint)
