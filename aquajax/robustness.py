@@ -156,19 +156,22 @@ def table(rows: dict[str, dict], scenario: str) -> str:
     return "\n".join(lines)
 
 
-def figure(outcomes: dict[str, Outcome], scenario: str):
-    """MAPE and final weight distributions of every policy, side by side (box plots)."""
+def figure(outcomes: dict[str, Outcome], scenario: str, target: float | None = None):
+    """MAPE and final weight distributions of every policy, side by side (box plots, log scales;
+    the target final weight as a dashed line)."""
     import matplotlib.pyplot as plt
 
     names = list(outcomes)
     fig, axes = plt.subplots(1, 2, figsize=(12, 0.35 * len(names) + 2))
-    for ax, metric, label in ((axes[0], "mape", "MAPE % (log scale)"), (axes[1], "final_weight", "final weight g")):
+    for ax, metric, label in ((axes[0], "mape", "MAPE % (log scale)"),
+                              (axes[1], "final_weight", "final weight g (log scale)")):
         data = [np.asarray(outcomes[n].metrics[metric], float) for n in names]
         ax.boxplot([d[np.isfinite(d)] for d in data], orientation="horizontal", whis=(5, 95), showfliers=False)
         ax.set_yticks(range(1, len(names) + 1), names)
         ax.set_xlabel(label)
-        if metric == "mape":
-            ax.set_xscale("log")
+        ax.set_xscale("log")
+        if metric == "final_weight" and target is not None:
+            ax.axvline(target, color="k", ls="--", lw=1)
     fig.suptitle(f"every policy on disturbed systems: disturbance={scenario} (boxes 25-75 %, whiskers 5-95 %)")
     fig.tight_layout()
     return fig
@@ -220,7 +223,7 @@ def run(run_dir: Path, scenario_name: str, overrides: dict, cages: int, seed: in
     matplotlib.use("Agg")
     from aquajax import plots
 
-    plots.save(figure(outcomes, scenario_name), where / "robustness.png")
+    plots.save(figure(outcomes, scenario_name, target), where / "robustness.png")
     print(table(rows, scenario_name))
     print(f"[aquajax] wrote {where / 'robustness.json'} and robustness.png")
     return where
