@@ -21,6 +21,20 @@ def best_seed(result: PointResult) -> int:
     return int(np.nanargmin(result.metrics["mape"]))
 
 
+def _stats(name: str, values) -> dict:
+    """{"mean", "std", "per_seed"} of ``values`` over the seeds where they are finite (see
+    :func:`metric_summary`)."""
+    x = np.asarray(values, float).ravel()
+    ok = np.isfinite(x)
+    entry = {"mean": float(np.mean(x[ok])) if ok.any() else None,
+             "std": float(np.std(x[ok])) if ok.any() else None,
+             "per_seed": [float(v) if np.isfinite(v) else None for v in x]}
+    if not ok.all():
+        why = "final weight <= initial weight" if name == "fcr" else "not a finite number"
+        entry["undefined"] = f"{why} for {int((~ok).sum())} of {len(x)} seeds"
+    return entry
+
+
 def metric_summary(result: PointResult) -> dict:
     """{metric: {"mean", "std", "per_seed"}} over the seeds of one point.
 
@@ -32,22 +46,11 @@ def metric_summary(result: PointResult) -> dict:
     is the usual {"mean", "std", "per_seed"}.
     """
 
-    def stats(name, values) -> dict:
-        x = np.asarray(values, float).ravel()
-        ok = np.isfinite(x)
-        entry = {"mean": float(np.mean(x[ok])) if ok.any() else None,
-                 "std": float(np.std(x[ok])) if ok.any() else None,
-                 "per_seed": [float(v) if np.isfinite(v) else None for v in x]}
-        if not ok.all():
-            why = "final weight <= initial weight" if name == "fcr" else "not a finite number"
-            entry["undefined"] = f"{why} for {int((~ok).sum())} of {len(x)} seeds"
-        return entry
-
     values = dict(result.metrics, episodes=result.episodes)
-    out = {name: stats(name, values[name]) for name in SUMMARY_METRICS}
-    out["objective"] = stats("objective", result.objective)
+    out = {name: _stats(name, values[name]) for name in SUMMARY_METRICS}
+    out["objective"] = _stats("objective", result.objective)
     if result.dp_agreement is not None:
-        out["dp_agreement"] = {k: v for k, v in stats("dp_agreement", result.dp_agreement).items()
+        out["dp_agreement"] = {k: v for k, v in _stats("dp_agreement", result.dp_agreement).items()
                                if k != "std"}
     out["converged"] = [bool(c) for c in result.converged]
     out["best_seed"] = best_seed(result)
@@ -130,16 +133,10 @@ def baseline_summary(result: PointResult) -> dict:
     return {name: row(b) for name, b in result.baselines.items()}
 
 
-def _mean_or_none(x) -> float | None:
-    """Mean over the seeds where the value is defined (finite); None where it is nowhere."""
-    x = np.asarray(x, float)
-    return float(np.mean(x[np.isfinite(x)])) if np.isfinite(x).any() else None
-
-
 def write_baselines(path: Path, result: PointResult) -> dict:
     """baselines.json: each baseline's metrics beside Q-learning's mean over seeds."""
     summary = baseline_summary(result)
-    q = {m: _mean_or_none(result.metrics[m]) for m in METRICS}
+    q = {m: _stats(m, result.metrics[m])["mean"] for m in METRICS}
     q["objective"] = float(np.mean(result.objective))
     payload = {"baselines": summary, "q_learning_mean": q, "point": result.point}
     if result.dp_agreement is not None:

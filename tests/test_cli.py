@@ -1,9 +1,7 @@
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
+import commands
 import numpy as np
 import pytest
 
@@ -149,9 +147,7 @@ def test_tank_temperature_grid_outside_preset():
 
 
 def _cli(args, cwd):
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    return subprocess.run([sys.executable, "-m", "aquajax.cli", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=300)
+    return commands.run("aquajax.cli", args, cwd)
 
 
 def test_cli_end_to_end_writes_every_output(tmp_path):

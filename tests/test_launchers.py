@@ -2,11 +2,10 @@
 
 import json
 import os
-import subprocess
-import sys
 import warnings
 from pathlib import Path
 
+import commands
 import pytest
 from omegaconf import OmegaConf
 
@@ -19,9 +18,7 @@ NO_BASELINES = ["baselines=[]"]
 
 
 def _cli(args, cwd):
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    return subprocess.run([sys.executable, "-m", "aquajax.cli", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=300)
+    return commands.run("aquajax.cli", args, cwd)
 
 
 def _launcher(overrides):

@@ -1,12 +1,10 @@
 """Runs that resume after a kill, stop cleanly on SIGTERM, never mix, and say where they came from."""
 
 import json
-import os
 import signal
-import subprocess
-import sys
 import time
 
+import commands
 import numpy as np
 import pytest
 
@@ -18,16 +16,12 @@ QUICK = ["train.episodes=20", "train.seeds=2", "train.chunk=10", "baselines=[]",
          "output.progress=false"]
 
 
-def _cli(args, cwd, **kw):
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    return subprocess.run([sys.executable, "-m", "aquajax.cli", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=300, **kw)
+def _cli(args, cwd):
+    return commands.run("aquajax.cli", args, cwd)
 
 
 def _start(args, cwd):
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    return subprocess.Popen([sys.executable, "-m", "aquajax.cli", *args], cwd=cwd, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return commands.start("aquajax.cli", args, cwd)
 
 
 def _wait_for(path, proc, timeout=120):

@@ -2,10 +2,8 @@
 disturbance with zero spread is the nominal training."""
 
 import json
-import os
-import subprocess
-import sys
 
+import commands
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
@@ -72,17 +70,13 @@ def test_training_under_a_zero_spread_disturbance_is_nominal_training():
 
 
 def _robustness_cli(args, cwd):
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    return subprocess.run([sys.executable, "-m", "aquajax.robustness", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=300)
+    return commands.run("aquajax.robustness", args, cwd)
 
 
 def test_robustness_command_on_a_run_directory(tmp_path):
     run = tmp_path / "run"
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    train = subprocess.run([sys.executable, "-m", "aquajax.cli", *TINY, "baselines=[oracle,constant]",
-                            "output.figures=false", f"hydra.run.dir={run}"], cwd=tmp_path, env=env,
-                           capture_output=True, text=True, timeout=300)
+    train = commands.run("aquajax.cli", [*TINY, "baselines=[oracle,constant]", "output.figures=false",
+                                         f"hydra.run.dir={run}"], tmp_path)
     assert train.returncode == 0, train.stderr
     proc = _robustness_cli([str(run), "disturbance=temperature", "cages=32", "seed=3", "mpc_cages=0"], tmp_path)
     assert proc.returncode == 0, proc.stderr

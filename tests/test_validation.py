@@ -4,12 +4,10 @@ undefined FCR in the outputs; input paths relative to the launch directory."""
 import json
 import logging
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 from types import SimpleNamespace
 
+import commands
 import jax
 import numpy as np
 import pytest
@@ -151,9 +149,7 @@ def test_undefined_fcr_is_null_with_a_reason():
 
 
 def _cli(args, cwd):
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    return subprocess.run([sys.executable, "-m", "aquajax.cli", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=300)
+    return commands.run("aquajax.cli", args, cwd)
 
 
 def test_cli_out_of_range_fails_in_one_line(tmp_path):

@@ -87,13 +87,7 @@ def table_model(
 def _assemble(params, config, grid, w, t, n_days, episode_end) -> TableModel:
     """Step every sample (Tb, Wb, K) with every action and bin the outcomes."""
 
-    def one(w, t, a):
-        state = env.EnvState(w=w, t=t, feed=jnp.zeros_like(w))
-        _, nxt, r, _, _ = env.step(None, state, a, params, config)
-        return nxt.w, r
-
-    actions = jnp.arange(config.n_actions, dtype=jnp.int32)
-    w_next, r = jax.vmap(one, in_axes=(None, None, 0), out_axes=2)(w, t, actions)  # (Tb, Wb, A, K)
+    w_next, r = (jnp.moveaxis(x, -1, 2) for x in _all_actions(w, t, params, config))  # (Tb, Wb, A, K)
     t_next = jnp.broadcast_to(t[:, :, None, :] + 1, w_next.shape)
     tb = jnp.arange(grid.n_tbins)[:, None, None, None]
     if episode_end == "fixed":
@@ -195,10 +189,11 @@ def fine_grid(w_ref: Array, dw: float, low: float, high: float) -> Array:
 
 
 def _all_actions(w: Array, t: Array, params: env.EnvParams, config: env.EnvConfig):
-    """(weight after the step, reward) of every action, each (..., A), at weights ``w`` on day ``t``."""
+    """(weight after the step, reward) of every action, each (..., A), at weights ``w`` on days ``t``
+    (broadcast against ``w``)."""
 
     def one(a):
-        state = env.EnvState(w=w, t=jnp.full(w.shape, t, jnp.int32), feed=jnp.zeros_like(w))
+        state = env.EnvState(w=w, t=jnp.broadcast_to(t, w.shape).astype(jnp.int32), feed=jnp.zeros_like(w))
         _, nxt, r, _, _ = env.step(None, state, a, params, config)
         return nxt.w, r
 
