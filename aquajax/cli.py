@@ -31,7 +31,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from aquajax import checkpoint, config, io, pipeline, plots, provenance, report, train
+from aquajax import checkpoint, config, devices, io, pipeline, plots, provenance, report, train
 from aquajax.baselines import suite
 
 log = logging.getLogger("aquajax")
@@ -237,6 +237,7 @@ def _remove_bookkeeping_only(outdir: Path) -> None:
 
 
 def main() -> None:
+    devices.use_all_cores()  # before JAX starts: train on every core
     hydra.main(version_base="1.3", config_path=str(config.conf_dir()), config_name="config")(_app)()
 
 

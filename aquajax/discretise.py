@@ -2,10 +2,16 @@
 
 The paper's state is the pair (weight bin, time bin) with resolutions dw (g)
 and dt (days). Weight bins start at ``w_min`` (the stocking weight by default)
-and are ``dw`` wide; the last bin also holds every weight above ``w_max`` and
+and are ``dw`` wide; the top bin starts at the first edge at or above
+``w_max`` (``w_min + ceil((w_max - w_min) / dw) * dw``: 406.24 g for the
+thailand reference's 6.24 g, dw 10 and w_max 400) and is open-ended, and
 weights below ``w_min`` fall in the first. Time bins are ``dt`` steps wide;
 steps past the culture period fall in the last time bin. The flat state index
 is ``t_bin * n_wbins + w_bin``.
+
+The functions below take either a :class:`Discretiser` (one static grid) or a
+:class:`GridParams` (the same fields as arrays, one grid per run: the trainer
+runs batches of different resolutions on one padded table).
 """
 
 from __future__ import annotations
@@ -33,11 +39,29 @@ class Discretiser(NamedTuple):
         return self.n_wbins * self.n_tbins
 
 
+class GridParams(NamedTuple):
+    """A :class:`Discretiser` as numeric leaves, one value per run (shape (R,) each)."""
+
+    dw: jax.Array  # float32, g
+    dt: jax.Array  # int32, steps
+    w_min: jax.Array  # float32, g
+    n_wbins: jax.Array  # int32
+    n_tbins: jax.Array  # int32
+
+
+def as_params(grid: Discretiser, n_runs: int) -> GridParams:
+    """``grid`` repeated for ``n_runs`` runs."""
+    full = lambda x, dtype: jnp.full((n_runs,), x, dtype)  # noqa: E731
+    return GridParams(dw=full(grid.dw, jnp.float32), dt=full(grid.dt, jnp.int32),
+                      w_min=full(grid.w_min, jnp.float32), n_wbins=full(grid.n_wbins, jnp.int32),
+                      n_tbins=full(grid.n_tbins, jnp.int32))
+
+
 def make(dw: float, dt: int, w_min: float, w_max: float, horizon: int) -> Discretiser:
     """Grid of bins ``dw`` g wide over [w_min, w_max] and ``dt`` days wide over 0..horizon.
 
     The weight grid has ceil((w_max - w_min) / dw) + 1 bins, so that the top one
-    is open-ended above ``w_max``; the time grid has horizon // dt + 1 bins (the
+    (open-ended) starts at the first edge at or above ``w_max``; the time grid has horizon // dt + 1 bins (the
     last holds the terminal step).
     """
     if not (math.isfinite(dw) and dw > 0):

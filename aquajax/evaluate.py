@@ -34,8 +34,13 @@ class Rollout(NamedTuple):
 def greedy_rollout(
     q: Array, params: env.EnvParams, config: env.EnvConfig, grid: Discretiser, harvest_at_last_bins: bool = False
 ) -> Rollout:
-    """Follow the greedy policy of ``q`` ((S * A,) or (S, A)) for ``config.horizon`` steps."""
-    table = q.reshape(grid.n_states, config.n_actions)
+    """Follow the greedy policy of ``q`` ((S * A,) or (S, A)) for ``config.horizon`` steps.
+
+    ``grid`` is a :class:`~aquajax.discretise.Discretiser`, or one run's
+    :class:`~aquajax.discretise.GridParams` (the trainer maps this over its runs for
+    ``stop_on="plan"``).
+    """
+    table = q.reshape(-1, config.n_actions)
 
     def body(state: env.EnvState, _):
         s = discretise.state_index(state.w, state.t, grid)

@@ -41,7 +41,7 @@ class BaselineResult(NamedTuple):
 class RunInfo(NamedTuple):
     seconds: float  # wall time of training, compilation included
     compile_seconds: float  # estimated compilation time
-    env_steps: int  # environment steps taken over all runs
+    env_steps: int  # environment steps learnt from, over all runs
     runs: int
 
 
@@ -82,8 +82,7 @@ def run(
     q = train.tables(state, static)
     rollouts, metrics = evaluate_tables(state)
     episodes = np.asarray(state.episode)
-    patience = np.asarray(params.agent.stop_patience)
-    converged = (patience > 0) & (np.asarray(state.unchanged) >= patience)
+    converged = np.asarray(train.converged(state.unchanged, params.agent.stop_patience))
     q = np.asarray(q)
     n = setup.seeds
     first = jax.tree_util.tree_map(lambda x: x[::n], params)  # one entry per grid point
@@ -109,9 +108,7 @@ def run(
             baselines={name: _point_of(r, i) for name, r in found.items()},
             dp_agreement=None if agreement is None else agreement[sl],
         ))
-    steps_per_episode = static.max_steps * static.n_envs
-    info = RunInfo(result.seconds, result.compile_seconds,
-                   int(episodes.sum()) * steps_per_episode, len(episodes))
+    info = RunInfo(result.seconds, result.compile_seconds, int(result.env_steps.sum()), len(episodes))
     return out, info
 
 

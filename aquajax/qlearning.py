@@ -76,10 +76,14 @@ def epsilon_greedy(q_s: Array, u: Array, p_greedy: Array) -> Array:
       p_greedy: () probability of acting greedily.
     """
     chex.assert_rank([q_s, u, p_greedy], [1, 0, 0])
-    n_actions = q_s.shape[-1]
+    return explore_or(row_argmax(q_s), u, p_greedy, q_s.shape[-1])
+
+
+def explore_or(greedy_action: Array, u: Array, p_greedy: Array, n_actions: int) -> Array:
+    """:func:`epsilon_greedy` given the greedy action (any matching shapes, elementwise)."""
     explore = jnp.floor((u - p_greedy) / (1.0 - p_greedy) * n_actions).astype(jnp.int32)
     explore = jnp.clip(explore, 0, n_actions - 1)
-    return jnp.where(u < p_greedy, row_argmax(q_s), explore)
+    return jnp.where(u < p_greedy, greedy_action, explore)
 
 
 def greedy_policy(q: Array) -> Array:

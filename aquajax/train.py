@@ -7,17 +7,23 @@ R), so seeds x hyperparameter points are one compilation:
 
     init, run_chunk, train = make_train(static)
     state, logs = jax.jit(train)(keys, params)          # keys (R,), params leaves (R, ...)
-    q = tables(state, static)                           # (R, S, A)
+    q = tables(state)                                   # (R, S, A)
 
 Training proceeds in chunks of ``static.chunk`` episodes (``lax.scan`` over
-episodes, and inside a ``lax.while_loop`` over days), so that a Python loop (:func:`fit`) can report
-progress between jitted chunks without host callbacks in the hot loop.
+episodes, and inside a ``lax.while_loop`` over steps), so that a Python loop
+(:func:`fit`) can report progress and checkpoint between jitted chunks without
+host callbacks in the hot loop; :func:`fit` splits the runs of a chunk over
+all local devices (both cores of a CPU, see ``aquajax.devices``).
 
-The tables of all runs live in one flat array, run index fastest:
-entry (r, s, a) is at ``(s * A + a) * R + r``. All runs are on the same day at
-every step and their weights are close, so the gathers and the scatter of a
-step touch a small region of memory; this layout measured about twice as fast
-as ``vmap`` over per-run tables (see README, "Speed").
+The tables of all runs live in one (S, A, R) array, run index fastest
+(:mod:`aquajax.table`). A step gathers one row per env: with one env per run
+the row of the next state, read for the bootstrap, is carried to the next step
+(patched where the step wrote into it), and the stopping rule's count of
+changed greedy actions is kept step by step (:func:`stop_memory`).
+
+**Grids per run**: ``TrainParams.grid`` gives each run its own (dw, dt, w_min,
+bins) on a table padded to ``static.n_states`` rows, so that runs of different
+resolutions train in one call; a run's result does not depend on the padding.
 
 Semantics:
 
@@ -58,7 +64,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from aquajax import checkpoint as ckpt
-from aquajax import discretise, env, qlearning
+from aquajax import discretise, env, evaluate, qlearning, table
 from aquajax.discretise import Discretiser
 
 Array = jax.Array
@@ -75,7 +81,7 @@ class TrainStatic(NamedTuple):
     """Shape- and loop-setting configuration (hashable; closed over by jit)."""
 
     env: env.EnvConfig
-    grid: Discretiser
+    grid: Discretiser  # every run's grid, unless TrainParams.grid gives each run its own
     n_envs: int = 1  # parallel envs feeding one table
     episodes: int = 15000  # maximum training episodes per run
     chunk: int = 500  # episodes per jitted chunk
@@ -84,6 +90,7 @@ class TrainStatic(NamedTuple):
     record_policy_changes: bool = True  # keep the per-episode policy change count
     stop_on: str = "table"  # what the stopping rule compares: STOP_ON
     per_env_systems: bool = False  # envs step on TrainParams.envs (training under disturbance)
+    n_states: int = 0  # table rows per run; 0: grid.n_states (a padded batch: its largest run grid's)
 
 
 class AgentParams(NamedTuple):
@@ -102,13 +109,14 @@ class TrainParams(NamedTuple):
     env: env.EnvParams  # leaves (R, ...): each run's nominal system (evaluation, stopping plan)
     agent: AgentParams
     envs: env.EnvParams | None = None  # leaves (R, E, ...): each env's own (disturbed) system, or None
+    grid: discretise.GridParams | None = None  # leaves (R,): each run's own grid, or None (static.grid)
 
 
 class TrainState(NamedTuple):
     """Training state of a batch of R runs, carried between chunks."""
 
-    q: Array  # (S * A * R,), flat Q-tables, entry (r, s, a) at (s * A + a) * R + r
-    policy: Array  # int32, what the stopping rule compares: (S, R) greedy actions, or (H, R) plan
+    q: Array  # (S, A, R), the tables (aquajax.table layout)
+    policy: Array  # int32, what the stopping rule remembers (see stop_memory)
     unchanged: Array  # (R,), int32, consecutive episodes without a policy change
     episode: Array  # (R,), int32, episodes trained
     stopped: Array  # (R,), bool, stopping rule met or episode budget spent
@@ -118,14 +126,42 @@ class TrainState(NamedTuple):
 class EpisodeLog(NamedTuple):
     policy_changes: Array  # (R,), int32, states (or plan days) whose greedy action changed (-1 once stopped)
     final_weight: Array  # (R,), g, mean final weight of each run's envs
+    env_steps: Array  # (R,), int32, env steps the run learnt from in the episode
 
 
 class _StepCarry(NamedTuple):
     t: Array  # (), int32, step of the episode
-    q: Array  # (S * A * R,)
-    counts: Array  # (S * A * R,) all-zero scratch for duplicate writes (shape (0,) with one env)
+    q: Array  # (S * A * R,), the flat tables
     w: Array  # (E, R), g
     active: Array  # (E, R), bool, env still inside its episode
+    row: Array  # (E, R, A), Q-values of each env's current state (one env), else shape (0,)
+    counts: Array  # (S * A * R,) all-zero scratch for duplicate writes (several envs), else shape (0,)
+    memory: Array  # (S * R,), the incremental stopping rule's memory (stop_memory), else shape (0,)
+    changes: Array  # (R,), int32, greedy actions changed so far this episode (incremental rule)
+    steps: Array  # (R,), int32, env steps learnt from so far this episode
+
+
+def table_states(static: TrainStatic) -> int:
+    """Rows S of each run's table: ``static.n_states`` if set, else the grid's states."""
+    return static.n_states or static.grid.n_states
+
+
+def stop_memory(static: TrainStatic) -> str:
+    """What :attr:`TrainState.policy` holds for the stopping rule of ``static``.
+
+    - ``"incremental"`` (one env, ``stop_on="table"``): (S, R), for each state
+      ``(e + 1) * A + g`` where e is the last episode whose updates touched it and g
+      its greedy action when that episode began. Only the row updated at a step can
+      change its greedy action, so the episode's count of changed states is kept
+      step by step and no episode ends with a scan of the whole table.
+    - ``"table"`` (several envs, whose writes to one row can coincide): (S, R), the
+      greedy action of every state, compared in full after every episode (once per
+      E x steps env-steps).
+    - ``"plan"``: (H, R), the greedy feeding plan over the culture period.
+    """
+    if static.stop_on == "plan":
+        return "plan"
+    return "incremental" if static.n_envs == 1 else "table"
 
 
 def check_static(static: TrainStatic) -> None:
@@ -141,6 +177,8 @@ def check_static(static: TrainStatic) -> None:
         value = getattr(static, name)
         if not (isinstance(value, int) and value >= 1):
             raise ValueError(f"train.{name}={value!r} must be an integer >= 1")
+    if not (isinstance(static.n_states, int) and static.n_states >= 0):
+        raise ValueError(f"n_states={static.n_states!r} must be an integer >= 0 (0: the grid's)")
     if static.episode_end == "fixed" and static.max_steps != static.env.horizon:
         raise ValueError(
             f"max_steps={static.max_steps} must equal the culture period "
@@ -151,6 +189,9 @@ def check_static(static: TrainStatic) -> None:
             f"max_steps={static.max_steps} must be >= the culture period "
             f"({static.env.horizon} steps) when episode_end='last_bins'"
         )
+    if (static.episodes + 1) * static.env.n_actions >= 2**31:
+        raise ValueError(f"train.episodes={static.episodes} x {static.env.n_actions} actions exceed the "
+                         "stopping rule's int32 memory; train fewer episodes per run")
 
 
 def check_agent(agent: AgentParams) -> None:
@@ -180,11 +221,29 @@ def episode_draws(key: Array, episode: Array, n_steps: int, n_envs: int) -> Arra
     return jax.random.uniform(jax.random.fold_in(key, episode), (n_steps, n_envs))
 
 
-def tables(state: TrainState, static: TrainStatic) -> Array:
-    """The Q-tables of a batch as (R, S, A)."""
-    n_runs = state.episode.shape[0]
-    q = state.q.reshape(static.grid.n_states, static.env.n_actions, n_runs)
-    return jnp.moveaxis(q, -1, 0)
+def tables(state: TrainState, static: TrainStatic | None = None) -> Array:
+    """The Q-tables of a batch as (R, S, A) (padded rows included)."""
+    del static
+    return table.per_run(state.q)
+
+
+def converged(unchanged: Array, patience: Array) -> Array:
+    """Whether the stopping rule has been met: ``patience`` > 0 unchanged episodes in a row."""
+    return (patience > 0) & (unchanged >= patience)
+
+
+def stopping_rule(state: TrainState, changes: Array, patience: Array, max_episodes: int):
+    """Algorithm 1's stopping rule after an episode with ``changes`` (R,) changed greedy actions.
+
+    A run that has not stopped counts the episode, and its run of unchanged episodes
+    grows by one or restarts at 0; it stops once :func:`converged` or after
+    ``max_episodes``. Returns (unchanged, episode, stopped), each (R,).
+    """
+    learning = ~state.stopped
+    unchanged = jnp.where(learning, jnp.where(changes == 0, state.unchanged + 1, 0), state.unchanged)
+    episode = state.episode + learning.astype(jnp.int32)
+    stopped = state.stopped | converged(unchanged, patience) | (episode >= max_episodes)
+    return unchanged, episode, stopped
 
 
 def make_train(static: TrainStatic):
@@ -196,67 +255,37 @@ def make_train(static: TrainStatic):
       train(keys, params) -> (TrainState, EpisodeLog with leaves (episodes rounded up to chunks, R))
     """
     check_static(static)
-    cfg, grid = static.env, static.grid
-    n_actions, n_states, n_envs = cfg.n_actions, grid.n_states, static.n_envs
+    cfg = static.env
+    n_actions, n_states, n_envs = cfg.n_actions, table_states(static), static.n_envs
+    memory_kind = stop_memory(static)
     max_feed_actions = (jnp.arange(n_actions) // cfg.n_temp) == cfg.n_feed - 1
     # env.step for (E, R) arrays: envs share their run's parameters (leaves (R, ...)), or each env
     # has its own (leaves (R, E, ...), training under disturbance).
     one_run = jax.vmap(lambda s, a, p: env.step(None, s, a, p, cfg), in_axes=(0, 0, 0))
-    env_step = jax.vmap(one_run, in_axes=(0, 0, None))
-    per_env_step = jax.vmap(one_run, in_axes=(0, 0, 1))
-    per_decision = jax.vmap(jax.vmap(qlearning.epsilon_greedy, in_axes=(0, 0, 0)), in_axes=(0, 0, None))
-    per_td = jax.vmap(jax.vmap(qlearning.td_error))
+    env_step = jax.vmap(one_run, in_axes=(0, 0, 1 if static.per_env_systems else None))
+    rollout = jax.vmap(evaluate.greedy_rollout, in_axes=(0, 0, None, 0))
+
+    def grid_of(params: TrainParams, n_runs: int):
+        return discretise.as_params(static.grid, n_runs) if params.grid is None else params.grid
+
+    def remembered(q: Array, params: TrainParams) -> Array:
+        """The stopping rule's memory at the end of an episode (stop_memory)."""
+        if memory_kind == "plan":
+            n_runs = q.shape[-1]
+            return rollout(table.per_run(q), params.env, cfg, grid_of(params, n_runs)).action.T
+        return table.greedy(q)
 
     def init(keys: Array, params: TrainParams) -> TrainState:
         a = params.agent
-        table = lambda q0, q_max: qlearning.initial_table(  # noqa: E731
-            n_states, n_actions, max_feed_actions, q0, q_max
-        )
-        q = jax.vmap(table, out_axes=-1)(a.q_init, a.q_init_max_feed)  # (S, A, R)
+        q = table.init(n_states, n_actions, max_feed_actions, a.q_init, a.q_init_max_feed)
         n_runs = q.shape[-1]
-        return TrainState(
-            q=q.reshape(-1),
-            policy=compared_policy(q.reshape(-1), params),
-            unchanged=jnp.zeros((n_runs,), jnp.int32),
-            episode=jnp.zeros((n_runs,), jnp.int32),
-            stopped=jnp.zeros((n_runs,), bool),
-            key=keys,
-        )
+        policy = (jnp.zeros((n_states, n_runs), jnp.int32) if memory_kind == "incremental"
+                  else remembered(q, params))
+        zeros = jnp.zeros((n_runs,), jnp.int32)
+        return TrainState(q=q, policy=policy, unchanged=zeros, episode=zeros,
+                          stopped=jnp.zeros((n_runs,), bool), key=keys)
 
-    def policies(q: Array) -> Array:
-        """Greedy policy of every run from (S, A, R) tables -> (S, R)."""
-        return qlearning.row_argmax(q, axis=1)
-
-    def advance(w: Array, t: Array, action: Array, env_params: env.EnvParams, per_env: bool = False):
-        """(weight after the step, reward) of every env (E, R) on step ``t``."""
-        env_state = env.EnvState(w=w, t=jnp.full(w.shape, t, jnp.int32), feed=jnp.zeros_like(w))
-        _, nxt, r, _, _ = (per_env_step if per_env else env_step)(env_state, action, env_params)
-        return nxt.w, r
-
-    def greedy_plan(q: Array, params: TrainParams) -> Array:
-        """Actions (H, R) of each run's greedy rollout over the culture period."""
-        runs = jnp.arange(params.env.w0.shape[0])
-
-        def day(w: Array, t: Array):  # w: (1, R), one greedy env per run
-            action = qlearning.row_argmax(rows(q, discretise.state_index(w, t, grid), runs))
-            w_next, _ = advance(w, t, action, params.env)
-            return w_next, action[0]
-
-        w0 = params.env.w0.astype(jnp.float32)[None]
-        _, plan = jax.lax.scan(day, w0, jnp.arange(cfg.horizon, dtype=jnp.int32))
-        return plan
-
-    def compared_policy(q: Array, params: TrainParams) -> Array:
-        """What the stopping rule compares, from the flat tables."""
-        if static.stop_on == "plan":
-            return greedy_plan(q, params)
-        return policies(q.reshape(n_states, n_actions, -1))
-
-    def rows(q: Array, s: Array, runs: Array) -> Array:
-        """Q-values of states ``s`` (E, R) -> (E, R, A)."""
-        return q[(s[..., None] * n_actions + jnp.arange(n_actions)) * runs.shape[0] + runs[:, None]]
-
-    def env_done(w: Array, t: Array) -> tuple[Array, Array]:
+    def done(w: Array, t: Array, grid) -> tuple[Array, Array]:
         """(terminal, episode over) flags after a step, each (E, R)."""
         if static.episode_end == "fixed":
             terminal = jnp.broadcast_to(t >= cfg.horizon, w.shape)
@@ -264,81 +293,81 @@ def make_train(static: TrainStatic):
         terminal = discretise.is_last_bins(w, t, grid)
         return terminal, terminal | (t >= static.max_steps)
 
-    def average_duplicates(counts: Array, index: Array, value: Array, mask: Array):
-        """Divide each env's update by the number of envs of its run writing the same entry.
-
-        ``counts`` is an all-zero scratch table shaped like the Q-tables: the
-        envs' writes are counted into it, read back, and cleared again, which
-        is three scatter/gathers of E * R elements instead of an E x E
-        comparison per run.
-        """
-        if n_envs == 1:
-            return counts, value
-        counts = qlearning.scatter_add(counts, index, mask.astype(jnp.float32))
-        seen = counts[index]
-        counts = counts.at[index].set(0.0, mode="promise_in_bounds")
-        return counts, value / jnp.maximum(seen, 1.0)
-
     def episode(state: TrainState, params: TrainParams) -> tuple[TrainState, EpisodeLog]:
         a = params.agent
         n_runs = state.episode.shape[0]
-        runs = jnp.arange(n_runs)
+        grid = grid_of(params, n_runs)
         p_greedy = qlearning.greedy_probability(state.episode.astype(jnp.float32), a.eps0, a.t_eps)
-        draws = jax.vmap(lambda k, i: episode_draws(k, i, static.max_steps, n_envs))(
-            state.key, state.episode
-        )  # (R, steps, E)
-        learning = ~state.stopped
-
+        draws = jax.vmap(lambda k, i: episode_draws(k, i, static.max_steps, n_envs))(state.key, state.episode)
         draws = jnp.transpose(draws, (1, 2, 0))  # (steps, E, R)
+        learning = ~state.stopped
+        first_touch = (state.episode + 1) * n_actions  # the incremental memory's stamp of this episode
         if static.per_env_systems:
             systems, w0 = params.envs, params.envs.w0.T.astype(jnp.float32)  # (R, E) -> (E, R)
         else:
             systems = params.env
             w0 = jnp.broadcast_to(params.env.w0, (n_envs, n_runs)).astype(jnp.float32)
 
-        def day(carry: _StepCarry) -> _StepCarry:
-            t, u = carry.t, draws[carry.t]  # (), (E, R)
-            s = discretise.state_index(carry.w, t, grid)
-            q_s = rows(carry.q, s, runs)
-            action = per_decision(q_s, u, p_greedy)
-            w_next, r = advance(carry.w, t, action, systems, static.per_env_systems)
-            terminal, over = env_done(w_next, t + 1)
-            q_next = rows(carry.q, discretise.state_index(w_next, t + 1, grid), runs)
-            discount = jnp.where(terminal, 0.0, a.gamma)
-            delta = per_td(q_s, action, r, discount, q_next)
-            mask = carry.active & learning
-            index = (s * n_actions + action) * n_runs + runs
-            counts, delta = average_duplicates(carry.counts, index, delta, mask)
-            q = qlearning.scatter_add(carry.q, index, jnp.where(mask, a.alpha * delta, 0.0))
-            w = jnp.where(carry.active, w_next, carry.w)
-            return _StepCarry(t=t + 1, q=q, counts=counts, w=w, active=carry.active & ~over)
+        def step(c: _StepCarry) -> _StepCarry:
+            """One decision of every env: act, step the system, update the table."""
+            t = c.t
+            s = discretise.state_index(c.w, t, grid)
+            q_s = c.row if n_envs == 1 else table.rows(c.q, s, n_actions)
+            greedy_now = qlearning.row_argmax(q_s)
+            action = qlearning.explore_or(greedy_now, draws[t], p_greedy, n_actions)
+            env_state = env.EnvState(w=c.w, t=jnp.full(c.w.shape, t, jnp.int32), feed=jnp.zeros_like(c.w))
+            _, nxt, r, _, _ = env_step(env_state, action, systems)
+            terminal, over = done(nxt.w, t + 1, grid)
+            s_next = discretise.state_index(nxt.w, t + 1, grid)
+            q_next = table.rows(c.q, s_next, n_actions)
+            target = r + jnp.where(terminal, 0.0, a.gamma) * qlearning.row_max(q_next)
+            hit = jnp.arange(n_actions) == action[..., None]  # (E, R, A), the action taken
+            q_sa = jnp.sum(jnp.where(hit, q_s, 0.0), axis=-1)
+            learn = c.active & learning
+            index = table.entry(s, action, n_actions, n_runs)
+            row, counts, memory, changes = c.row, c.counts, c.memory, c.changes
+            if n_envs == 1:  # one write per run: set the entry, and patch the rows read this step
+                new = jnp.where(learn, q_sa + a.alpha * (target - q_sa), q_sa)
+                q = table.set_entries(c.q, index[0], new[0])
+                row = jnp.where(hit & (s_next == s)[..., None], new[..., None], q_next)
+                if memory_kind == "incremental":
+                    greedy_after = qlearning.row_argmax(jnp.where(hit, new[..., None], q_s))
+                    memory, changed = _track_greedy(c.memory, s[0], greedy_now[0], greedy_after[0],
+                                                    first_touch, n_actions)
+                    changes = changes + changed
+            else:
+                q, counts = table.scatter_mean(c.q, c.counts, index, a.alpha * (target - q_sa), learn)
+            return _StepCarry(t=t + 1, q=q, w=jnp.where(c.active, nxt.w, c.w), active=c.active & ~over,
+                              row=row, counts=counts, memory=memory, changes=changes,
+                              steps=c.steps + jnp.sum(learn, axis=0, dtype=jnp.int32))
 
-        def any_active(carry: _StepCarry) -> Array:
-            return (carry.t < static.max_steps) & jnp.any(carry.active)
+        def any_active(c: _StepCarry) -> Array:
+            return (c.t < static.max_steps) & jnp.any(c.active)
 
-        counts = jnp.zeros(state.q.shape if n_envs > 1 else (0,), jnp.float32)
-        start = _StepCarry(t=jnp.zeros((), jnp.int32), q=state.q, counts=counts, w=w0,
-                           active=jnp.ones((n_envs, n_runs), bool))
+        q_flat = state.q.reshape(-1)
+        empty = jnp.zeros((0,), jnp.float32)
+        zeros = jnp.zeros((n_runs,), jnp.int32)
+        start = _StepCarry(
+            t=jnp.zeros((), jnp.int32), q=q_flat, w=w0, active=jnp.ones((n_envs, n_runs), bool),
+            row=table.rows(q_flat, discretise.state_index(w0, jnp.int32(0), grid), n_actions)
+            if n_envs == 1 else empty,
+            counts=jnp.zeros_like(q_flat) if n_envs > 1 else empty,
+            memory=state.policy.reshape(-1) if memory_kind == "incremental" else jnp.zeros((0,), jnp.int32),
+            changes=zeros, steps=zeros,
+        )
         # The episode ends once every env of every run is done (at the horizon for "fixed").
-        end = jax.lax.while_loop(any_active, day, start)
-
-        policy = compared_policy(end.q, params)
-        changes = jnp.sum(policy != state.policy, axis=0).astype(jnp.int32)
-        unchanged = jnp.where(changes == 0, state.unchanged + 1, 0)
-        episode_count = state.episode + learning.astype(jnp.int32)
-        patience_met = (a.stop_patience > 0) & (unchanged >= a.stop_patience)
-        stopped = state.stopped | patience_met | (episode_count >= static.episodes)
-        new_state = TrainState(
-            q=end.q,
-            policy=jnp.where(learning, policy, state.policy),
-            unchanged=jnp.where(learning, unchanged, state.unchanged),
-            episode=episode_count,
-            stopped=stopped,
-            key=state.key,
-        )
-        log = EpisodeLog(
-            policy_changes=jnp.where(learning, changes, -1), final_weight=jnp.mean(end.w, axis=0)
-        )
+        end = jax.lax.while_loop(any_active, step, start)
+        q = end.q.reshape(state.q.shape)
+        if memory_kind == "incremental":
+            policy, changes = end.memory.reshape(state.policy.shape), end.changes
+        else:
+            policy = remembered(q, params)
+            changes = jnp.sum(policy != state.policy, axis=0).astype(jnp.int32)
+        unchanged, episode_count, stopped = stopping_rule(state, changes, a.stop_patience, static.episodes)
+        new_state = TrainState(q=q, policy=jnp.where(learning, policy, state.policy), unchanged=unchanged,
+                               episode=episode_count, stopped=stopped, key=state.key)
+        log = EpisodeLog(policy_changes=jnp.where(learning, changes, -1), final_weight=jnp.mean(end.w, axis=0),
+                         env_steps=end.steps)
         return new_state, log
 
     def run_chunk(state: TrainState, params: TrainParams) -> tuple[TrainState, EpisodeLog]:
@@ -359,11 +388,48 @@ def make_train(static: TrainStatic):
     return init, run_chunk, train
 
 
+def _track_greedy(memory: Array, s: Array, before: Array, after: Array, stamp: Array, n_actions: int):
+    """Update the incremental stopping rule's memory for one write per run.
+
+    ``s`` (R,) is the state each run wrote to, ``before``/``after`` (R,) its greedy action
+    before and after the write, ``stamp`` (R,) = (episode + 1) * A. A state first touched
+    in this episode remembers ``before`` as the action it began the episode with.
+    Returns the memory and, per run, the change (-1, 0 or +1) in the number of states
+    whose greedy action differs from the one they began the episode with.
+    """
+    packed = table.gather(memory, s)
+    fresh = packed // n_actions != stamp // n_actions
+    began = jnp.where(fresh, before, packed % n_actions)
+    changed = (after != began).astype(jnp.int32) - (before != began).astype(jnp.int32)
+    return table.scatter(memory, s, stamp + began), changed
+
+
+def split_runs(tree, devices: list, axis_of: Callable[[str], int] = lambda name: 0) -> list:
+    """``tree`` (a TrainState, or a pytree with a leading run axis) cut into one equal slice of
+    runs per device, each placed on its device. R must be a multiple of the number of devices."""
+    n = len(devices)
+
+    def part(x, axis, i):
+        size = x.shape[axis] // n
+        return jax.device_put(jax.lax.slice_in_dim(x, i * size, (i + 1) * size, axis=axis), devices[i])
+
+    if isinstance(tree, TrainState):
+        return [TrainState(**{k: part(v, axis_of(k), i) for k, v in tree._asdict().items()}) for i in range(n)]
+    return [jax.tree_util.tree_map(lambda x, i=i: part(x, 0, i), tree) for i in range(n)]
+
+
+def join_runs(states: list[TrainState]) -> TrainState:
+    """The slices of :func:`split_runs` back in one TrainState (on the host's default device)."""
+    return TrainState(**{k: jnp.concatenate([np.asarray(getattr(s, k)) for s in states], axis=_state_axis(k))
+                         for k in TrainState._fields})
+
+
 class FitResult(NamedTuple):
     state: TrainState  # the batch's final training state
     policy_changes: np.ndarray  # (R, episodes run), -1 after a run stopped
     seconds: float  # wall time of the chunks run in this call, compilation included
     compile_seconds: float  # time of the first chunk beyond the steady per-chunk time
+    env_steps: np.ndarray  # (R,), int64, env steps each run learnt from (resumed runs: all of them)
 
 
 class Interrupted(Exception):
@@ -374,11 +440,31 @@ class Interrupted(Exception):
         self.episodes, self.total, self.path = episodes, total, path
 
 
-def _state_leaves(state: TrainState, changes: np.ndarray, chunks_done: int) -> dict[str, np.ndarray]:
+def _state_leaves(state: TrainState, changes: np.ndarray, steps: np.ndarray, chunks_done: int) -> dict:
     leaves = {f"state.{k}": np.asarray(v) for k, v in state._asdict().items()}
     leaves["policy_changes"] = changes
+    leaves["env_steps"] = steps
     leaves["chunks_done"] = np.asarray(chunks_done)
     return leaves
+
+
+def _runs(tree, n: int, axis_of: Callable[[str], int] = lambda name: 0):
+    """The first ``n`` runs of every leaf, or, for ``n`` above R, the last run repeated up to ``n``."""
+    def fit_to(x, axis):
+        have = x.shape[axis]
+        if n <= have:
+            return jax.lax.slice_in_dim(x, 0, n, axis=axis)
+        extra = jnp.repeat(jax.lax.slice_in_dim(x, have - 1, have, axis=axis), n - have, axis=axis)
+        return jnp.concatenate([x, extra], axis=axis)
+
+    if isinstance(tree, TrainState):
+        return TrainState(**{k: fit_to(v, axis_of(k)) for k, v in tree._asdict().items()})
+    return jax.tree_util.tree_map(lambda x: fit_to(x, 0), tree)
+
+
+def _state_axis(name: str) -> int:
+    """The run axis of a TrainState field."""
+    return {"q": 2, "policy": 1}.get(name, 0)
 
 
 class _Progress:
@@ -430,6 +516,7 @@ def fit(
     fingerprint: str = "",
     should_stop: Callable[[], bool] | None = None,
     probe: Callable[[TrainState], str] | None = None,
+    devices=None,
 ) -> FitResult:
     """Train a batch of runs in jitted chunks, reporting progress and checkpointing between chunks.
 
@@ -446,19 +533,26 @@ def fit(
       should_stop: polled after every chunk; True writes the checkpoint and raises
         :class:`Interrupted` (e.g. on SIGINT/SIGTERM).
       probe: a cheap learning signal of the state, e.g. the mean greedy MAPE.
+      devices: the devices the runs are split over (default: all local devices; on a CPU the
+        command lines make one per core, :mod:`aquajax.devices`). Each device trains an equal
+        slice of the batch (padded to a multiple of their number by repeating its last run),
+        its chunks dispatched asynchronously so that the devices work at once; runs are
+        independent, so results do not depend on the number of devices.
 
     Stops early once every run has met its stopping rule.
     """
-    n_entries = keys.shape[0] * static.grid.n_states * static.env.n_actions
+    n_runs = keys.shape[0]
+    n_entries = n_runs * table_states(static) * static.env.n_actions
     if n_entries >= 2**31:
         raise ValueError(
-            f"{keys.shape[0]} runs x {static.grid.n_states} states x {static.env.n_actions} actions = "
+            f"{n_runs} runs x {table_states(static)} states x {static.env.n_actions} actions = "
             f"{n_entries} table entries exceed the int32 index range; train fewer runs per call"
         )
+    devices = list(jax.local_devices() if devices is None else devices)
+    padded = -(-n_runs // len(devices)) * len(devices)
     init, run_chunk, _ = make_train(static)
     state = jax.jit(init)(keys, params)
-    n_runs = keys.shape[0]
-    changes = np.zeros((n_runs, 0), np.int32)
+    changes, steps = np.zeros((n_runs, 0), np.int32), np.zeros(n_runs, np.int64)
     chunks_done = 0
     expected = {f"state.{k}": list(np.shape(v)) for k, v in state._asdict().items()}
     if checkpoint is not None and Path(checkpoint).is_file():
@@ -466,27 +560,37 @@ def fit(
         ckpt.check_compatible(meta, fingerprint, expected, Path(checkpoint))
         state = TrainState(**{k: jnp.asarray(leaves[f"state.{k}"]) for k in TrainState._fields})
         changes, chunks_done = leaves["policy_changes"], int(leaves["chunks_done"])
+        steps = np.asarray(leaves["env_steps"], np.int64)
         log.info("resuming from %s after %d episodes", checkpoint, int(np.asarray(state.episode).max()))
     chunk = jax.jit(run_chunk, donate_argnums=0)
+    parts = split_runs(_runs(state, padded, _state_axis), devices, _state_axis)
+    part_params = split_runs(_runs(params, padded), devices)
     n_chunks = -(-static.episodes // static.chunk)
     bar = _Progress(static.episodes, n_chunks, progress, int(np.asarray(state.episode).max()))
     logs, t_start, first = [changes], time.perf_counter(), 0.0
+    mine = lambda s: _runs(s, n_runs, _state_axis)  # noqa: E731  (the batch's own runs, padding dropped)
+    def field(name: str) -> np.ndarray:  # one (R,) field of the slices, on the host
+        return np.concatenate([np.asarray(getattr(p, name)) for p in parts])[:n_runs]
+
     try:
         for i in range(chunks_done, n_chunks):
-            if bool(np.all(np.asarray(state.stopped))):
+            if bool(np.all(field("stopped"))):
                 break
             t0 = time.perf_counter()
-            state, log_chunk = chunk(state, params)
-            logs.append(np.asarray(log_chunk.policy_changes).T)  # (R, chunk)
+            out = [chunk(s, p) for s, p in zip(parts, part_params, strict=True)]  # every device at once
+            parts = [s for s, _ in out]
+            log_chunk = jax.tree_util.tree_map(lambda *x: np.concatenate(x, axis=1), *[lg for _, lg in out])
+            logs.append(log_chunk.policy_changes.T[:n_runs])  # (R, chunk)
+            steps = steps + log_chunk.env_steps.astype(np.int64).sum(axis=0)[:n_runs]
             if i == chunks_done:
                 first = time.perf_counter() - t0
             if checkpoint is not None:
-                ckpt.save(checkpoint, _state_leaves(state, np.concatenate(logs, axis=1), i + 1),
-                          {"fingerprint": fingerprint})
-            done = int(np.asarray(state.episode).max())
-            bar.update(done, int(np.asarray(state.stopped).sum()), n_runs,
-                       (lambda s=state: probe(s)) if probe else (lambda: ""))
-            finished = i + 1 == n_chunks or bool(np.all(np.asarray(state.stopped)))
+                ckpt.save(checkpoint, _state_leaves(mine(join_runs(parts)), np.concatenate(logs, axis=1), steps,
+                                                    i + 1), {"fingerprint": fingerprint})
+            done = int(field("episode").max())
+            bar.update(done, int(field("stopped").sum()), n_runs,
+                       (lambda p=parts: probe(mine(join_runs(p)))) if probe else (lambda: ""))
+            finished = i + 1 == n_chunks or bool(np.all(field("stopped")))
             if should_stop is not None and should_stop() and not finished:
                 raise Interrupted(done, static.episodes, checkpoint)
     finally:
@@ -495,5 +599,7 @@ def fit(
     n_new = len(logs) - 1
     steady = (seconds - first) / max(n_new - 1, 1)
     compile_seconds = max(first - steady, 0.0) if n_new > 1 else first
+    state = mine(join_runs(parts))
     changes = np.concatenate(logs, axis=1)[:, : int(np.asarray(state.episode).max())]
-    return FitResult(state=state, policy_changes=changes, seconds=seconds, compile_seconds=compile_seconds)
+    return FitResult(state=state, policy_changes=changes, seconds=seconds, compile_seconds=compile_seconds,
+                     env_steps=steps)

@@ -31,7 +31,7 @@ discretise:
   dw: 10.0                 # weight resolution, g (paper: 10)
   dt: 7                    # time resolution, days (paper: 7)
   w_min: null              # lower edge of the weight grid, g; null = the reference's stocking weight
-  w_max: 400.0             # top of the weight grid, g (Table 3: [6, 400]); heavier fish share the top bin
+  w_max: 400.0             # top of the weight grid, g (Table 3: [6, 400]); the open top bin starts at the first bin edge >= w_max
 
 train:
   episodes: 15000          # maximum episodes per run (Table 3: 15000 cages, 30000 tanks)

@@ -97,7 +97,7 @@ def test_batched_shapes_and_determinism():
     keys = jax.random.split(jax.random.PRNGKey(0), dims.R)
     batched = _batch(params, dims.R)
     state, log = jax.jit(fn)(keys, batched)
-    chex.assert_shape(state.q, (dims.R * dims.Q,))
+    chex.assert_shape(state.q, (S, A, dims.R))
     q = train.tables(state, static)
     chex.assert_shape(q, (dims.R, S, A))
     chex.assert_shape(state.policy, dims["SR"])
@@ -195,3 +195,54 @@ def test_patience_is_a_leaf_per_run():
     state, _ = jax.jit(train.make_train(static)[2])(keys, batch)
     episodes = np.asarray(state.episode)
     assert episodes[0] < episodes[1] < episodes[2] == 300
+
+
+def test_env_steps_count_the_steps_taken():
+    """last_bins episodes end early: the step count is the plain loop's, not episodes x max_steps."""
+    static, params = _setup(episode_end="last_bins", max_steps=80, dw=5.0, timing="previous", episodes=60)
+    key = jax.random.PRNGKey(7)
+    res = train.fit(static, _batch(params, 1), key[None], progress=False)
+    draws = lambda episode: np.asarray(train.episode_draws(key, episode, static.max_steps, 1))[:, 0]  # noqa: E731
+    oracle = loop.run(static, params, draws=draws)
+    assert int(res.env_steps[0]) == oracle.steps < 60 * 80
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [dict(patience=2), dict(episode_end="last_bins", max_steps=80, timing="previous"),
+     dict(patience=3, stop_on="plan"), dict(n_envs=3)],
+)
+def test_padded_grids_train_like_each_grid_alone(kwargs):
+    """Runs of two resolutions in one padded call equal each resolution trained alone, bit for bit."""
+    static_a, params = _setup(episodes=100, chunk=25, **kwargs)
+    grid_b = discretise.make(5.0, 3, SHORT.w0, 60.0, SHORT.n_steps)
+    static_b = static_a._replace(grid=grid_b)
+    s_a, s_b = static_a.grid.n_states, grid_b.n_states
+    padded = static_a._replace(n_states=max(s_a, s_b))
+    grids = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), discretise.as_params(static_a.grid, 2),
+                                   discretise.as_params(grid_b, 2))
+    keys = jax.random.split(jax.random.PRNGKey(2), 4)
+    state, log = jax.jit(train.make_train(padded)[2])(keys, _batch(params, 4)._replace(grid=grids))
+    alone_a, log_a = jax.jit(train.make_train(static_a)[2])(keys[:2], _batch(params, 2))
+    alone_b, log_b = jax.jit(train.make_train(static_b)[2])(keys[2:], _batch(params, 2))
+    q = np.asarray(train.tables(state))
+    assert s_b > s_a
+    np.testing.assert_array_equal(q[:2, :s_a], train.tables(alone_a))
+    np.testing.assert_array_equal(q[:2, s_a:], 0.0)  # padding rows are never visited
+    np.testing.assert_array_equal(q[2:], train.tables(alone_b))
+    np.testing.assert_array_equal(log.policy_changes, np.concatenate([log_a.policy_changes, log_b.policy_changes], 1))
+    np.testing.assert_array_equal(state.episode, np.concatenate([alone_a.episode, alone_b.episode]))
+
+
+@pytest.mark.parametrize("kwargs", [dict(patience=2), dict(n_envs=3), dict(episode_end="last_bins", max_steps=80)])
+def test_results_do_not_depend_on_the_number_of_devices(kwargs):
+    """3 runs on the suite's 2 host devices (padded to 4) equal the same 3 runs on one device."""
+    assert len(jax.devices()) == 2  # tests/conftest.py
+    static, params = _setup(episodes=60, chunk=20, **kwargs)
+    keys = jax.random.split(jax.random.PRNGKey(5), 3)
+    two = train.fit(static, _batch(params, 3), keys, progress=False)
+    one = train.fit(static, _batch(params, 3), keys, progress=False, devices=jax.devices()[:1])
+    np.testing.assert_array_equal(two.state.q, one.state.q)
+    np.testing.assert_array_equal(two.policy_changes, one.policy_changes)
+    np.testing.assert_array_equal(two.env_steps, one.env_steps)
+    assert two.state.q.shape[-1] == 3
