@@ -42,12 +42,13 @@ def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: 
                   extra: dict | None = None):
     """Write every output file of a run into ``outdir`` (one subdirectory per grid point);
     ``extra`` (e.g. provenance and the resolved configuration) joins the recorded settings."""
-    settings = dict(config.describe(setup), **(extra or {}))
-    settings["timing"] = {"train_seconds": info.seconds, "compile_seconds": info.compile_seconds,
-                          "env_steps": info.env_steps,
-                          "env_steps_per_s": info.env_steps / max(info.seconds, 1e-9)}
+    timing = {"train_seconds": info.seconds, "compile_seconds": info.compile_seconds,
+              "env_steps": info.env_steps, "env_steps_per_s": info.env_steps / max(info.seconds, 1e-9)}
     index = []
     for i, result in enumerate(results):
+        point_setup = setup._replace(params=config.apply_point(setup.params, result.point),
+                                     reward=result.point.get("reward.kind", setup.reward))
+        settings = dict(config.describe(point_setup), **(extra or {}), timing=timing)  # this point's values
         where = outdir if len(results) == 1 else outdir / f"point_{i:03d}"
         where.mkdir(parents=True, exist_ok=True)
         summary = io.write_metrics(where / "metrics.json", result, settings)

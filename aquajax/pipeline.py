@@ -66,32 +66,44 @@ def run(
     params, keys, points = config.batch(setup)
     static = setup.static
 
-    def evaluate_tables(state):
-        return _evaluate_all(train.tables(state, static), params.env, static.env, static.grid,
-                             setup.harvest_at_last_bins)
-
     def probe(state):
-        return f"greedy MAPE {float(np.median(np.asarray(evaluate_tables(state)[1]['mape']))):.2f} % (median)"
+        mape = evaluate_tables(setup, params, train.tables(state))[1]["mape"]
+        return f"greedy MAPE {float(np.median(np.asarray(mape))):.2f} % (median)"
 
     result = train.fit(static, params, keys, progress=progress, checkpoint=checkpoint,
                        fingerprint=config.fingerprint(setup), should_stop=should_stop,
                        probe=probe if progress else None)
     if after_training is not None:
         after_training()
+    return results(setup, params, points, result)
+
+
+def evaluate_tables(setup: config.Setup, params: train.TrainParams, q: jax.Array):
+    """Greedy rollouts and metrics of tables ``q`` (R, S, A) (padded rows allowed) on their runs' systems."""
+    s = setup.static
+    return _evaluate_all(q[:, : s.grid.n_states], params.env, s.env, s.grid, setup.harvest_at_last_bins)
+
+
+def results(setup: config.Setup, params: train.TrainParams, points: list[dict], result: train.FitResult,
+            baselines: dict[str, suite.Result] | None = None) -> tuple[list[PointResult], RunInfo]:
+    """Evaluate a setup's trained batch (``result``, runs as :func:`config.batch` orders them) and
+    gather its baselines (``baselines`` if given, e.g. shared between setups, else computed here)."""
+    static = setup.static
     state = result.state
-    q = train.tables(state, static)
-    rollouts, metrics = evaluate_tables(state)
+    q = train.tables(state)[:, : static.grid.n_states]
+    rollouts, metrics = evaluate_tables(setup, params, q)
     episodes = np.asarray(state.episode)
     converged = np.asarray(train.converged(state.unchanged, params.agent.stop_patience))
     q = np.asarray(q)
     n = setup.seeds
     first = jax.tree_util.tree_map(lambda x: x[::n], params)  # one entry per grid point
-    found = suite.run(setup.baselines, first.env, first.agent.gamma, static.env, static.grid,
-                      static.episode_end, static.max_steps) if setup.baselines.names else {}
+    if baselines is None:
+        baselines = suite.run(setup.baselines, first.env, first.agent.gamma, static.env, static.grid,
+                              static.episode_end, static.max_steps) if setup.baselines.names else {}
     agreement = None
-    if "dp" in found:
+    if "dp" in baselines:
         visited = jax.vmap(dp.visited_states, in_axes=(0, None))(rollouts, static.grid)
-        q_dp = np.repeat(found["dp"].extra["q"], n, axis=0)
+        q_dp = np.repeat(baselines["dp"].extra["q"], n, axis=0)
         agreement = np.asarray(jax.vmap(dp.greedy_agreement)(q, q_dp, visited))
     out = []
     for i, point in enumerate(points):
@@ -105,7 +117,7 @@ def run(
             rollout=jax.tree_util.tree_map(lambda x, sl=sl: np.asarray(x)[sl], rollouts),
             metrics={k: np.asarray(v)[sl] for k, v in metrics.items()},
             objective=np.asarray(rollouts.reward).sum(axis=-1)[sl],
-            baselines={name: _point_of(r, i) for name, r in found.items()},
+            baselines={name: _point_of(r, i) for name, r in baselines.items()},
             dp_agreement=None if agreement is None else agreement[sl],
         ))
     info = RunInfo(result.seconds, result.compile_seconds, int(result.env_steps.sum()), len(episodes))

@@ -467,6 +467,11 @@ def _state_axis(name: str) -> int:
     return {"q": 2, "policy": 1}.get(name, 0)
 
 
+def select_runs(state: TrainState, rows: slice) -> TrainState:
+    """Runs ``rows`` of a batch's state."""
+    return TrainState(**{k: v[(slice(None),) * _state_axis(k) + (rows,)] for k, v in state._asdict().items()})
+
+
 class _Progress:
     """Progress between chunks: a tqdm bar on a terminal, a log line every tenth of the run otherwise.
 

@@ -1,0 +1,234 @@
+"""``aquajax-study``: several experiments of one MDP preset, trained in as few compiled calls as possible.
+
+    aquajax-study tracking                                  # the paper's study: Tables 4-6, Figs. 5-6
+    aquajax-study literal --experiments paper_table4,paper_fig6_tank
+    aquajax-study tracking -- train.episodes=2000 baselines=[]   # overrides for every job
+
+Every experiment config (``conf/experiment/``) expands into its jobs (one per combination of
+its Hydra sweeper values, e.g. Table 4's dw x dt), exactly as ``aquajax-train
++experiment=<name> mdp=<preset>`` would run them. Jobs whose training differs only in numbers
+(hyperparameters, rewards, and the discretisation: dw, dt and the weight grid's edges, on
+tables padded to the largest grid) train in one call: for the paper's study, all 240 tank
+runs of Tables 4-6 and Fig. 6 in one, the cage figure in another. A run's result is the one
+it would have alone (tested). The baselines that do not read the learner's grid or discount
+(oracle, MPC, fine DP, farm table, constant ration) are computed once per distinct system and
+reward; the table DP and table search once per distinct grid, system, reward and discount.
+
+Outputs are those of ``aquajax-train``, in the same places:
+``<results>/<experiment>/<preset>/<date>_<time>[/<job>]/`` with ``latest`` pointing at the
+newest, so ``aquajax-report`` and ``scripts/repro_summary.py`` read them as they are.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import logging
+import sys
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from omegaconf import OmegaConf
+
+from aquajax import config, devices, discretise, pipeline, provenance, train
+from aquajax.baselines import suite
+
+log = logging.getLogger("aquajax")
+PAPER_STUDY = ("paper_table4", "paper_table5", "paper_table6", "paper_fig5_cage", "paper_fig6_tank")
+GRID_BASELINES = ("dp", "table_search")  # the baselines that read the learner's grid and discount
+
+
+class Job(NamedTuple):
+    experiment: str
+    overrides: tuple[str, ...]  # the overrides that give this job's configuration
+    subdir: str  # "" for a single job, else its sweep subdirectory
+    cfg: object  # DictConfig
+    setup: config.Setup
+
+
+def expand(experiment: str, mdp: str, overrides: list[str]) -> list[tuple[list[str], str]]:
+    """The jobs of an experiment: (overrides, sweep subdirectory) for every combination of its
+    ``hydra.sweeper.params`` (one job with subdirectory "" if it has none)."""
+    from hydra import compose, initialize_config_dir
+
+    base = [f"+experiment={experiment}", f"mdp={mdp}", *overrides]
+    with initialize_config_dir(config_dir=str(config.conf_dir()), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=base, return_hydra_config=True)
+    sweep = dict(cfg.hydra.sweeper.get("params") or {})
+    if not sweep:
+        return [(base, "")]
+    keys = list(sweep)
+    values = [str(sweep[k]).split(",") for k in keys]
+    jobs = []
+    for combo in itertools.product(*values):
+        job = base + [f"{k}={v}" for k, v in zip(keys, combo, strict=True)]
+        with initialize_config_dir(config_dir=str(config.conf_dir()), version_base="1.3"):
+            job_cfg = compose(config_name="config", overrides=job, return_hydra_config=True)
+        jobs.append((job, str(job_cfg.hydra.sweep.subdir)))
+    return jobs
+
+
+def training_key(setup: config.Setup):
+    """What jobs must share to train in one call: everything of the static settings but the grid,
+    and the shapes of every parameter leaf."""
+    shapes = tuple(np.shape(x) for x in jax.tree_util.tree_leaves(setup.params))
+    return setup.static._replace(grid=None), shapes
+
+
+def train_together(jobs: list[Job], progress: bool = True):
+    """Train the jobs' batches in one call on a table padded to their largest grid.
+
+    Returns, per job, (params, points, FitResult of its runs), and the call's FitResult."""
+    batches = [config.batch(job.setup) for job in jobs]
+    params = [p._replace(grid=discretise.as_params(job.setup.static.grid, len(k)))
+              for job, (p, k, _) in zip(jobs, batches, strict=True)]
+    joined = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *params)
+    keys = jnp.concatenate([k for _, k, _ in batches])
+    n_states = max(job.setup.static.grid.n_states for job in jobs)
+    static = jobs[0].setup.static._replace(n_states=n_states)
+    log.info(f"[aquajax] training {len(keys)} runs of {len(jobs)} jobs in one call "
+             f"({static.env.system}, {n_states} states x {static.env.n_actions} actions per table)")
+    result = train.fit(static, joined, keys, progress=progress)
+    out, start = [], 0
+    for p, (_, k, points) in zip(params, batches, strict=True):
+        rows = slice(start, start + len(k))
+        start += len(k)
+        part = result._replace(state=train.select_runs(result.state, rows), policy_changes=result.policy_changes[rows],
+                               env_steps=result.env_steps[rows])
+        out.append((p._replace(grid=None), points, part))
+    return out, result
+
+
+def _point_key(params: train.TrainParams, i: int, with_gamma: bool) -> bytes:
+    leaves = [np.asarray(x)[i] for x in jax.tree_util.tree_leaves(params.env)]
+    if with_gamma:
+        leaves.append(np.asarray(params.agent.gamma)[i])
+    return b"".join(np.ascontiguousarray(x).tobytes() for x in leaves)
+
+
+def shared_baselines(jobs: list[Job], trained: list) -> list[dict[str, suite.Result]]:
+    """Each job's baselines (name -> Result over its points), each distinct problem solved once."""
+    found: list[dict] = [{} for _ in jobs]
+    first = [jax.tree_util.tree_map(lambda x, n=job.setup.seeds: x[::n], p)
+             for job, (p, _, _) in zip(jobs, trained, strict=True)]
+    names = dict.fromkeys(n for job in jobs for n in job.setup.baselines.names)
+    for name in names:
+        uses_grid = name in GRID_BASELINES
+        problems: dict = {}  # (grid, point key) -> [(job, point)]
+        for j, (job, p) in enumerate(zip(jobs, first, strict=True)):
+            if name not in job.setup.baselines.names:
+                continue
+            grid = job.setup.static.grid if uses_grid else None
+            for i in range(np.shape(p.agent.gamma)[0]):
+                problems.setdefault((grid, _point_key(p, i, uses_grid)), []).append((j, i))
+        by_grid: dict = {}
+        for (grid, _), users in problems.items():
+            by_grid.setdefault(grid, []).append(users)
+        for grid, groups in by_grid.items():
+            j0, i0 = groups[0][0]
+            setup = jobs[j0].setup
+            pick = [users[0] for users in groups]
+            env_params = jax.tree_util.tree_map(lambda *x: jnp.stack(x),
+                                                *[jax.tree_util.tree_map(lambda x, i=i: x[i], first[j].env)
+                                                  for j, i in pick])
+            gamma = jnp.stack([first[j].agent.gamma[i] for j, i in pick])
+            static = setup.static
+            result = suite.run(setup.baselines._replace(names=(name,)), env_params, gamma, static.env,
+                               grid or static.grid, static.episode_end, static.max_steps)[name]
+            log.info(f"[aquajax] baseline {name}: {len(pick)} distinct problems in {result.seconds:.1f} s")
+            for u, users in enumerate(groups):
+                for j, i in users:
+                    found[j].setdefault(name, []).append((i, u, result))
+    out = []
+    for j, per_name in enumerate(found):
+        job_results = {}
+        for name, entries in per_name.items():
+            entries.sort(key=lambda e: e[0])
+            result = entries[0][2]
+            take = np.array([u for _, u, _ in entries])
+            pick = lambda x, take=take: np.asarray(x)[take]  # noqa: E731
+            job_results[name] = suite.Result(
+                rollout=jax.tree_util.tree_map(pick, result.rollout),
+                metrics={k: pick(v) for k, v in result.metrics.items()},
+                objective=pick(result.objective), seconds=result.seconds,
+                extra={k: pick(v) for k, v in result.extra.items()})
+        out.append({name: job_results[name] for name in jobs[j].setup.baselines.names if name in job_results})
+    return out
+
+
+def run(mdp: str, experiments: list[str], overrides: list[str], results_dir: Path, progress: bool = True) -> None:
+    """Train, evaluate and write every job of ``experiments`` under preset ``mdp``."""
+    from aquajax import cli
+
+    stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
+    jobs = []
+    for experiment in experiments:
+        for job_overrides, subdir in expand(experiment, mdp, overrides):
+            cfg = config.compose(job_overrides)
+            jobs.append(Job(experiment, tuple(job_overrides), subdir, cfg, config.resolve(cfg)))
+    groups: dict = {}
+    for job in jobs:
+        groups.setdefault(training_key(job.setup), []).append(job)
+    extra = {"provenance": provenance.collect()}
+    for group in groups.values():
+        trained, whole = train_together(group, progress)
+        baselines = shared_baselines(group, trained)
+        for job, (params, points, part), found in zip(group, trained, baselines, strict=True):
+            results, _ = pipeline.results(job.setup, params, points, part, found)
+            outdir = results_dir / job.experiment / mdp / stamp / job.subdir
+            outdir.mkdir(parents=True, exist_ok=True)
+            call = pipeline.RunInfo(whole.seconds, whole.compile_seconds, int(whole.env_steps.sum()),
+                                    len(whole.env_steps))  # timing: of the whole call that trained the job
+            cli.write_outputs(job.setup, results, call, outdir,
+                              figures=bool(job.cfg.output.figures),
+                              extra=dict(extra, config=OmegaConf.to_container(job.cfg, resolve=True),
+                                         trained_with={"runs": int(len(whole.env_steps)), "jobs": len(group)}))
+            cli._record(outdir, job.setup, "complete")
+            mape = ", ".join(f"{np.mean(r.metrics['mape']):.2f}" for r in results)
+            log.info(f"[aquajax] {job.experiment} {job.subdir or ''}: MAPE % (mean over seeds) {mape}; {outdir}")
+    for experiment in experiments:
+        link = results_dir / experiment / mdp / "latest"
+        tmp = link.with_name(".latest.study")
+        tmp.unlink(missing_ok=True)
+        tmp.symlink_to(stamp)
+        tmp.replace(link)
+
+
+def main(argv: list[str] | None = None) -> None:
+    devices.use_all_cores()
+    parser = argparse.ArgumentParser(prog="aquajax-study", description=__doc__.splitlines()[0])
+    parser.add_argument("mdp", nargs="+", help="MDP presets (conf/mdp/): tracking, literal, authors_code, tuned")
+    parser.add_argument("--experiments", default=",".join(PAPER_STUDY),
+                        help=f"comma-separated experiment configs (default: {','.join(PAPER_STUDY)})")
+    parser.add_argument("--results", default="results", help="results directory (default: results)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress lines")
+    parser.add_argument("overrides", nargs="*", default=[], help="after --: key=value overrides for every job")
+    args, rest = parser.parse_known_args(argv)
+    overrides = [o for o in (args.overrides + rest) if o != "--"]
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    logging.getLogger("jax._src.xla_bridge").setLevel(logging.WARNING)
+    experiments = [e for e in args.experiments.split(",") if e]
+    available = sorted(p.stem for p in (config.conf_dir() / "experiment").glob("*.yaml"))
+    try:
+        for name in experiments:
+            if name not in available:
+                raise ValueError(f"--experiments: unknown experiment {name!r}; allowed: {available}")
+        known = sorted(p.stem for p in (config.conf_dir() / "mdp").glob("*.yaml"))
+        for mdp in args.mdp:
+            if mdp not in known:
+                raise ValueError(f"unknown MDP preset {mdp!r}; allowed: {known}")
+        for mdp in args.mdp:
+            t0 = time.perf_counter()
+            run(mdp, experiments, overrides, Path(args.results), progress=not args.no_progress)
+            log.info(f"[aquajax] study mdp={mdp} done in {time.perf_counter() - t0:.0f} s")
+    except ValueError as err:
+        print(f"aquajax-study: error: {err}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+"""aquajax-study: jobs of several experiments in one padded call give each job's results alone."""
+
+import json
+
+import numpy as np
+import pytest
+
+from aquajax import config, pipeline, study
+
+TINY = ["train.episodes=30", "train.chunk=15", "train.seeds=2", "reference.last_day=57", "output.figures=false"]
+
+
+def test_expand_follows_the_experiments_sweep():
+    jobs = study.expand("paper_table4", "tracking", [])
+    assert [sub for _, sub in jobs] == ["dw10_dt7", "dw10_dt10", "dw15_dt7", "dw15_dt10"]
+    assert jobs[1][0][-2:] == ["discretise.dw=10", "discretise.dt=10"]
+    assert study.expand("paper_table6", "tracking", []) == [(["+experiment=paper_table6", "mdp=tracking"], "")]
+
+
+@pytest.mark.parametrize("mdp", ["tracking", "authors_code"])
+def test_a_job_in_the_study_equals_the_job_alone(tmp_path, mdp):
+    """Table 4 (four grids) and Fig. 6 train in one call; each job's tables are those of the job run alone."""
+    overrides = TINY + ["baselines=[farm_table,dp]"]
+    study.run(mdp, ["paper_table4", "paper_fig6_tank"], overrides, tmp_path, progress=False)
+    for experiment, sub in (("paper_table4", "dw15_dt10"), ("paper_fig6_tank", "")):
+        where = tmp_path / experiment / mdp / "latest" / sub
+        job = [o for o, s in study.expand(experiment, mdp, overrides) if s == sub][0]
+        alone, _ = pipeline.run(config.resolve(config.compose(job)), progress=False)
+        files = sorted(where.rglob("q_tables.npz"))
+        assert len(files) == len(alone)
+        for path, point in zip(files, alone, strict=True):
+            np.testing.assert_array_equal(np.load(path)["q"], point.q)
+            metrics = json.loads(path.with_name("metrics.json").read_text())
+            np.testing.assert_allclose(metrics["mape"]["per_seed"], point.metrics["mape"])
+            dp = json.loads(path.with_name("baselines.json").read_text())["baselines"]["dp"]
+            assert dp["mape"] == pytest.approx(point.baselines["dp"].metrics["mape"], rel=1e-6)
+        settings = json.loads(files[0].with_name("metrics.json").read_text())["settings"]
+        assert settings["trained_with"] == {"runs": 2 * (4 * 3 + 1), "jobs": 5}
+
+
+def test_bad_names_are_refused(capsys):
+    with pytest.raises(SystemExit) as err:
+        study.main(["tracking", "--experiments", "paper_table9"])
+    assert err.value.code == 2
+    assert "unknown experiment 'paper_table9'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        study.main(["fast"])
+    assert "unknown MDP preset 'fast'" in capsys.readouterr().err
