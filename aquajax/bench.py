@@ -38,7 +38,7 @@ from pathlib import Path
 SYSTEMS = ("cage", "tank")
 RUNS = (1, 64, 1024, 4096, 16384)
 ENVS = (1, 64)
-DW, DT = 10.0, 7  # the paper's grid
+DW, DT = 10.0, 7  # the paper's grid (and its MDP read literally: mdp=literal, 6 cage / 49 tank actions)
 # name: (system, runs, envs)
 CASES = {f"{system}_{runs}x{envs}": (system, runs, envs) for system in SYSTEMS for runs in RUNS for envs in ENVS}
 DEFAULT_CASES = ("cage_4096x1", "cage_64x64", "tank_1024x1", "cage_1024x1", "cage_16384x1")
@@ -60,7 +60,7 @@ def _setup(system: str, dw: float, dt: int, envs: int, chunk: int):
     from aquajax import config
 
     return config.resolve(config.compose([
-        f"system={system}", f"discretise.dw={dw}", f"discretise.dt={dt}",
+        f"system={system}", "mdp=literal", f"discretise.dw={dw}", f"discretise.dt={dt}",
         f"train.envs_per_run={envs}", f"train.chunk={chunk}", "train.episodes=100000",
         "train.stop_patience=0",
     ]))
@@ -141,7 +141,7 @@ def run_case(name: str, c_binary: str | None, c_note: str, quick: bool = False) 
         "case": name, "system": system, "runs": runs, "envs": envs, "dw": DW, "dt": DT,
         "states": static.grid.n_states, "actions": static.env.n_actions, "episodes_per_chunk": chunk,
         "q_tables_mb": round(table_mb, 1), "memory_budget_mb": round(budget_mb),
-        "device": jax.devices()[0].platform,
+        "device": jax.devices()[0].platform, "devices": len(jax.local_devices()),
     }
     available = _available_mb()
     if out["device"] == "cpu" and available is not None and budget_mb > 0.8 * available:
@@ -150,21 +150,29 @@ def run_case(name: str, c_binary: str | None, c_note: str, quick: bool = False) 
     init, run_chunk, _ = train.make_train(static)
     params = jax.tree_util.tree_map(lambda x: jax.numpy.broadcast_to(x, (runs,) + np.shape(x)), setup.params)
     keys = jax.random.split(jax.random.PRNGKey(0), runs)
-    state = jax.jit(init)(keys, params)
+    devices = jax.local_devices()  # the runs split over them, as train.fit does
+    padded = -(-runs // len(devices)) * len(devices)
+    parts = train.split_runs(train.pad_runs(jax.jit(init)(keys, params), padded), devices)
+    part_params = train.split_runs(train.pad_runs(params, padded), devices)
+    chunk_fn = jax.jit(run_chunk, donate_argnums=0)
     t0 = time.perf_counter()
-    compiled = jax.jit(run_chunk, donate_argnums=0).lower(state, params).compile()
+    chunk_fn.lower(parts[0], part_params[0]).compile()
     compile_s = time.perf_counter() - t0
-    state, _ = compiled(state, params)  # warm-up
-    jax.block_until_ready(state.q)
+
+    def chunk_all(parts):
+        out = [chunk_fn(s, p)[0] for s, p in zip(parts, part_params, strict=True)]  # every device at once
+        jax.block_until_ready(out)
+        return out
+
+    parts = chunk_all(parts)  # warm-up
     repeats, t0 = 2, time.perf_counter()
     for _ in range(repeats):
-        state, _ = compiled(state, params)
-    jax.block_until_ready(state.q)
+        parts = chunk_all(parts)
     seconds = time.perf_counter() - t0
-    steps = repeats * chunk * static.max_steps * runs * envs
+    steps = repeats * chunk * static.max_steps * runs * envs  # the padding's steps are not counted
     rate = steps / seconds
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    del state
+    del parts
 
     # The baselines: one run, one env, the same MDP, float64.
     single = setup.static._replace(n_envs=1)
@@ -180,14 +188,17 @@ def run_case(name: str, c_binary: str | None, c_note: str, quick: bool = False) 
         **out,
         "env_steps_per_s": round(rate), "compile_s": round(compile_s, 2), "peak_rss_mb": round(peak_mb),
         "python_loop_episodes": py_episodes, "python_env_steps_per_s": round(py_rate),
-        "ratio_vs_python": round(rate / py_rate, 1),
+        "ratio_vs_python": float(f"{rate / py_rate:.3g}"),
         "c_loop": c_note, "c_loop_episodes": c_episodes,
         "c_env_steps_per_s": None if c_rate is None else round(c_rate),
-        "ratio_vs_c": None if c_rate is None else round(rate / c_rate, 2),
+        "ratio_vs_c": None if c_rate is None else float(f"{rate / c_rate:.3g}"),
     }
 
 
 def main(argv: list[str] | None = None) -> None:
+    from aquajax import devices
+
+    devices.use_all_cores()  # inherited by every case's process
     parser = argparse.ArgumentParser(prog="aquajax-bench", description=__doc__.splitlines()[0])
     parser.add_argument("--case", action="append", choices=sorted(CASES), metavar="CASE",
                         help=f"case SYSTEM_RUNSxENVS: SYSTEM in {SYSTEMS}, RUNS in {RUNS}, ENVS in {ENVS} "

@@ -1,9 +1,10 @@
 """The same Q-learning algorithm as :mod:`aquajax.train`, one run and one env, as a
 plain Python loop (float64, the ``math`` module, no JAX).
 
-It is the oracle the tests compare the batched trainer against, step for step
-with the same random draws, and the baseline ``aquajax-bench`` measures the
-trainer's speed against. It reads the same static and numeric settings.
+It is the readable oracle the tests compare the batched trainer (and
+:mod:`aquajax.fastloop`) against, step for step with the same random draws. It
+reads the same static and numeric settings. It is not a speed baseline:
+``aquajax-bench`` times :mod:`aquajax.fastloop` and ``benchmarks/loop.c``.
 """
 
 from __future__ import annotations

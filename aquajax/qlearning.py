@@ -20,12 +20,20 @@ import jax.numpy as jnp
 Array = jax.Array
 
 
-def row_max(q: Array) -> Array:
-    """max over the last (action) axis as an unrolled chain of elementwise maxima.
+# From this many actions on, the row reductions below are XLA reductions; below it, unrolled
+# chains of elementwise maxima. Measured (aquajax-bench, one device): the chain is 25 % faster
+# for 6 cage actions, the reduction about twice as fast for 11 cage and 49 tank actions.
+REDUCE_FROM = 8
 
-    Same value as ``jnp.max(q, -1)``; XLA:CPU fuses the chain into the
-    surrounding loop, where a tiny reduction becomes a separate, slow kernel.
+
+def row_max(q: Array) -> Array:
+    """max over the last (action) axis, as ``jnp.max(q, -1)``.
+
+    For few actions it is an unrolled chain of elementwise maxima, which XLA:CPU
+    fuses into the surrounding loop (a tiny reduction becomes a separate kernel).
     """
+    if q.shape[-1] >= REDUCE_FROM:
+        return jnp.max(q, axis=-1)
     best = q[..., 0]
     for i in range(1, q.shape[-1]):
         best = jnp.maximum(best, q[..., i])
@@ -33,8 +41,11 @@ def row_max(q: Array) -> Array:
 
 
 def row_argmax(q: Array, axis: int = -1) -> Array:
-    """argmax over ``axis`` (first index among ties), unrolled like :func:`row_max`."""
+    """argmax over ``axis`` (first index among ties), int32; an unrolled chain like :func:`row_max`
+    for few actions."""
     axis = axis % q.ndim
+    if q.shape[axis] >= REDUCE_FROM:
+        return jnp.argmax(q, axis=axis).astype(jnp.int32)
     take = lambda i: jax.lax.index_in_dim(q, i, axis, keepdims=False)  # noqa: E731
     best, arg = take(0), jnp.zeros(q.shape[:axis] + q.shape[axis + 1:], jnp.int32)
     for i in range(1, q.shape[axis]):

@@ -15,11 +15,11 @@ episodes, and inside a ``lax.while_loop`` over steps), so that a Python loop
 host callbacks in the hot loop; :func:`fit` splits the runs of a chunk over
 all local devices (both cores of a CPU, see ``aquajax.devices``).
 
-The tables of all runs live in one (S, A, R) array, run index fastest
-(:mod:`aquajax.table`). A step gathers one row per env: with one env per run
-the row of the next state, read for the bootstrap, is carried to the next step
-(patched where the step wrote into it), and the stopping rule's count of
-changed greedy actions is kept step by step (:func:`stop_memory`).
+The tables of all runs live in one (S, R, A) array (:mod:`aquajax.table`). A
+step gathers one row per env: with one env per run the row of the next state,
+read for the bootstrap, is carried to the next step (patched where the step
+wrote into it), and the stopping rule's count of changed greedy actions is
+kept step by step (:func:`stop_memory`).
 
 **Grids per run**: ``TrainParams.grid`` gives each run its own (dw, dt, w_min,
 bins) on a table padded to ``static.n_states`` rows, so that runs of different
@@ -115,7 +115,7 @@ class TrainParams(NamedTuple):
 class TrainState(NamedTuple):
     """Training state of a batch of R runs, carried between chunks."""
 
-    q: Array  # (S, A, R), the tables (aquajax.table layout)
+    q: Array  # (S, R, A), the tables (aquajax.table layout)
     policy: Array  # int32, what the stopping rule remembers (see stop_memory)
     unchanged: Array  # (R,), int32, consecutive episodes without a policy change
     episode: Array  # (R,), int32, episodes trained
@@ -131,11 +131,11 @@ class EpisodeLog(NamedTuple):
 
 class _StepCarry(NamedTuple):
     t: Array  # (), int32, step of the episode
-    q: Array  # (S * A * R,), the flat tables
+    q: Array  # (S * R * A,), the flat tables
     w: Array  # (E, R), g
     active: Array  # (E, R), bool, env still inside its episode
     row: Array  # (E, R, A), Q-values of each env's current state (one env), else shape (0,)
-    counts: Array  # (S * A * R,) all-zero scratch for duplicate writes (several envs), else shape (0,)
+    counts: Array  # (S * R * A,) all-zero scratch for duplicate writes (several envs), else shape (0,)
     memory: Array  # (S * R,), the incremental stopping rule's memory (stop_memory), else shape (0,)
     changes: Array  # (R,), int32, greedy actions changed so far this episode (incremental rule)
     steps: Array  # (R,), int32, env steps learnt from so far this episode
@@ -271,14 +271,14 @@ def make_train(static: TrainStatic):
     def remembered(q: Array, params: TrainParams) -> Array:
         """The stopping rule's memory at the end of an episode (stop_memory)."""
         if memory_kind == "plan":
-            n_runs = q.shape[-1]
+            n_runs = q.shape[1]
             return rollout(table.per_run(q), params.env, cfg, grid_of(params, n_runs)).action.T
         return table.greedy(q)
 
     def init(keys: Array, params: TrainParams) -> TrainState:
         a = params.agent
         q = table.init(n_states, n_actions, max_feed_actions, a.q_init, a.q_init_max_feed)
-        n_runs = q.shape[-1]
+        n_runs = q.shape[1]
         policy = (jnp.zeros((n_states, n_runs), jnp.int32) if memory_kind == "incremental"
                   else remembered(q, params))
         zeros = jnp.zeros((n_runs,), jnp.int32)
@@ -404,7 +404,7 @@ def _track_greedy(memory: Array, s: Array, before: Array, after: Array, stamp: A
     return table.scatter(memory, s, stamp + began), changed
 
 
-def split_runs(tree, devices: list, axis_of: Callable[[str], int] = lambda name: 0) -> list:
+def split_runs(tree, devices: list) -> list:
     """``tree`` (a TrainState, or a pytree with a leading run axis) cut into one equal slice of
     runs per device, each placed on its device. R must be a multiple of the number of devices."""
     n = len(devices)
@@ -414,7 +414,7 @@ def split_runs(tree, devices: list, axis_of: Callable[[str], int] = lambda name:
         return jax.device_put(jax.lax.slice_in_dim(x, i * size, (i + 1) * size, axis=axis), devices[i])
 
     if isinstance(tree, TrainState):
-        return [TrainState(**{k: part(v, axis_of(k), i) for k, v in tree._asdict().items()}) for i in range(n)]
+        return [TrainState(**{k: part(v, _state_axis(k), i) for k, v in tree._asdict().items()}) for i in range(n)]
     return [jax.tree_util.tree_map(lambda x, i=i: part(x, 0, i), tree) for i in range(n)]
 
 
@@ -448,7 +448,7 @@ def _state_leaves(state: TrainState, changes: np.ndarray, steps: np.ndarray, chu
     return leaves
 
 
-def _runs(tree, n: int, axis_of: Callable[[str], int] = lambda name: 0):
+def pad_runs(tree, n: int):
     """The first ``n`` runs of every leaf, or, for ``n`` above R, the last run repeated up to ``n``."""
     def fit_to(x, axis):
         have = x.shape[axis]
@@ -458,13 +458,13 @@ def _runs(tree, n: int, axis_of: Callable[[str], int] = lambda name: 0):
         return jnp.concatenate([x, extra], axis=axis)
 
     if isinstance(tree, TrainState):
-        return TrainState(**{k: fit_to(v, axis_of(k)) for k, v in tree._asdict().items()})
+        return TrainState(**{k: fit_to(v, _state_axis(k)) for k, v in tree._asdict().items()})
     return jax.tree_util.tree_map(lambda x: fit_to(x, 0), tree)
 
 
 def _state_axis(name: str) -> int:
     """The run axis of a TrainState field."""
-    return {"q": 2, "policy": 1}.get(name, 0)
+    return {"q": 1, "policy": 1}.get(name, 0)
 
 
 def select_runs(state: TrainState, rows: slice) -> TrainState:
@@ -568,12 +568,12 @@ def fit(
         steps = np.asarray(leaves["env_steps"], np.int64)
         log.info("resuming from %s after %d episodes", checkpoint, int(np.asarray(state.episode).max()))
     chunk = jax.jit(run_chunk, donate_argnums=0)
-    parts = split_runs(_runs(state, padded, _state_axis), devices, _state_axis)
-    part_params = split_runs(_runs(params, padded), devices)
+    parts = split_runs(pad_runs(state, padded), devices)
+    part_params = split_runs(pad_runs(params, padded), devices)
     n_chunks = -(-static.episodes // static.chunk)
     bar = _Progress(static.episodes, n_chunks, progress, int(np.asarray(state.episode).max()))
     logs, t_start, first = [changes], time.perf_counter(), 0.0
-    mine = lambda s: _runs(s, n_runs, _state_axis)  # noqa: E731  (the batch's own runs, padding dropped)
+    mine = lambda s: pad_runs(s, n_runs)  # noqa: E731  (the batch's own runs, padding dropped)
     def field(name: str) -> np.ndarray:  # one (R,) field of the slices, on the host
         return np.concatenate([np.asarray(getattr(p, name)) for p in parts])[:n_runs]
 

@@ -97,7 +97,7 @@ def test_batched_shapes_and_determinism():
     keys = jax.random.split(jax.random.PRNGKey(0), dims.R)
     batched = _batch(params, dims.R)
     state, log = jax.jit(fn)(keys, batched)
-    chex.assert_shape(state.q, (S, A, dims.R))
+    chex.assert_shape(state.q, (S, dims.R, A))
     q = train.tables(state, static)
     chex.assert_shape(q, (dims.R, S, A))
     chex.assert_shape(state.policy, dims["SR"])
@@ -245,4 +245,4 @@ def test_results_do_not_depend_on_the_number_of_devices(kwargs):
     np.testing.assert_array_equal(two.state.q, one.state.q)
     np.testing.assert_array_equal(two.policy_changes, one.policy_changes)
     np.testing.assert_array_equal(two.env_steps, one.env_steps)
-    assert two.state.q.shape[-1] == 3
+    assert two.state.q.shape[1] == 3
