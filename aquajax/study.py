@@ -26,6 +26,7 @@ import itertools
 import logging
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import NamedTuple
 
@@ -111,38 +112,52 @@ def _point_key(params: train.TrainParams, i: int, with_gamma: bool) -> bytes:
 
 
 def shared_baselines(jobs: list[Job], trained: list) -> list[dict[str, suite.Result]]:
-    """Each job's baselines (name -> Result over its points), each distinct problem solved once."""
-    found: list[dict] = [{} for _ in jobs]
+    """Each job's baselines (name -> Result over its points), each distinct problem solved once.
+
+    The calls (one per baseline and, for the table DP and table search, per grid) run on all
+    local devices at once, one thread per device."""
     first = [jax.tree_util.tree_map(lambda x, n=job.setup.seeds: x[::n], p)
              for job, (p, _, _) in zip(jobs, trained, strict=True)]
-    names = dict.fromkeys(n for job in jobs for n in job.setup.baselines.names)
-    for name in names:
+    tasks = []  # (name, grid or None, [[(job, point) sharing one problem], ...])
+    for name in dict.fromkeys(n for job in jobs for n in job.setup.baselines.names):
         uses_grid = name in GRID_BASELINES
         problems: dict = {}  # (grid, point key) -> [(job, point)]
         for j, (job, p) in enumerate(zip(jobs, first, strict=True)):
-            if name not in job.setup.baselines.names:
-                continue
-            grid = job.setup.static.grid if uses_grid else None
-            for i in range(np.shape(p.agent.gamma)[0]):
-                problems.setdefault((grid, _point_key(p, i, uses_grid)), []).append((j, i))
+            if name in job.setup.baselines.names:
+                grid = job.setup.static.grid if uses_grid else None
+                for i in range(np.shape(p.agent.gamma)[0]):
+                    problems.setdefault((grid, _point_key(p, i, uses_grid)), []).append((j, i))
         by_grid: dict = {}
         for (grid, _), users in problems.items():
             by_grid.setdefault(grid, []).append(users)
-        for grid, groups in by_grid.items():
-            j0, i0 = groups[0][0]
-            setup = jobs[j0].setup
-            pick = [users[0] for users in groups]
-            env_params = jax.tree_util.tree_map(lambda *x: jnp.stack(x),
-                                                *[jax.tree_util.tree_map(lambda x, i=i: x[i], first[j].env)
-                                                  for j, i in pick])
+        tasks += [(name, grid, groups) for grid, groups in by_grid.items()]
+
+    def solve(task, device):
+        name, grid, groups = task
+        setup, static = jobs[groups[0][0][0]].setup, jobs[groups[0][0][0]].setup.static
+        pick = [users[0] for users in groups]
+        with jax.default_device(device):
+            env_params = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[
+                jax.tree_util.tree_map(lambda x, i=i: x[i], first[j].env) for j, i in pick])
             gamma = jnp.stack([first[j].agent.gamma[i] for j, i in pick])
-            static = setup.static
             result = suite.run(setup.baselines._replace(names=(name,)), env_params, gamma, static.env,
                                grid or static.grid, static.episode_end, static.max_steps)[name]
-            log.info(f"[aquajax] baseline {name}: {len(pick)} distinct problems in {result.seconds:.1f} s")
-            for u, users in enumerate(groups):
-                for j, i in users:
-                    found[j].setdefault(name, []).append((i, u, result))
+        log.info(f"[aquajax] baseline {name}: {len(pick)} distinct problems in {result.seconds:.1f} s")
+        return result
+
+    devices = jax.local_devices()
+    lanes = [list(range(k, len(tasks), len(devices))) for k in range(len(devices))]  # tasks of each device
+    with ThreadPoolExecutor(max_workers=len(devices)) as pool:
+        done = pool.map(lambda lane, device: [solve(tasks[k], device) for k in lane], lanes, devices)
+    solved = [None] * len(tasks)
+    for lane, results in zip(lanes, done, strict=True):
+        for k, result in zip(lane, results, strict=True):
+            solved[k] = result
+    found: list[dict] = [{} for _ in jobs]
+    for (name, _, groups), result in zip(tasks, solved, strict=True):
+        for u, users in enumerate(groups):
+            for j, i in users:
+                found[j].setdefault(name, []).append((i, u, result))
     out = []
     for j, per_name in enumerate(found):
         job_results = {}
