@@ -135,7 +135,6 @@ class _StepCarry(NamedTuple):
     w: Array  # (E, R), g
     active: Array  # (E, R), bool, env still inside its episode
     row: Array  # (E, R, A), Q-values of each env's current state (one env), else shape (0,)
-    greedy: Array  # (E, R), int32, the row's greedy action (one env), else shape (0,)
     counts: Array  # (S * R * A,) all-zero scratch for duplicate writes (several envs), else shape (0,)
     memory: Array  # (S * R,), the incremental stopping rule's memory (stop_memory), else shape (0,)
     changes: Array  # (R,), int32, greedy actions changed so far this episode (incremental rule)
@@ -313,52 +312,45 @@ def make_train(static: TrainStatic):
             """One decision of every env: act, step the system, update the table."""
             t = c.t
             s = discretise.state_index(c.w, t, grid)
-            if n_envs == 1:  # the row and its greedy action carried from the previous step
-                q_s, greedy_now = c.row, c.greedy
-            else:
-                q_s = table.rows(c.q, s, n_actions)
-                greedy_now = qlearning.row_argmax(q_s)
+            q_s = c.row if n_envs == 1 else table.rows(c.q, s, n_actions)
+            greedy_now = qlearning.row_argmax(q_s)
             action = qlearning.explore_or(greedy_now, draws[t], p_greedy, n_actions)
             env_state = env.EnvState(w=c.w, t=jnp.full(c.w.shape, t, jnp.int32), feed=jnp.zeros_like(c.w))
             _, nxt, r, _, _ = env_step(env_state, action, systems)
             terminal, over = done(nxt.w, t + 1, grid)
             s_next = discretise.state_index(nxt.w, t + 1, grid)
             q_next = table.rows(c.q, s_next, n_actions)
-            greedy_next = qlearning.row_argmax(q_next)
-            target = r + jnp.where(terminal, 0.0, a.gamma) * _take(q_next, greedy_next)
-            q_sa = _take(q_s, action)
+            target = r + jnp.where(terminal, 0.0, a.gamma) * qlearning.row_max(q_next)
+            hit = jnp.arange(n_actions) == action[..., None]  # (E, R, A), the action taken
+            q_sa = jnp.sum(jnp.where(hit, q_s, 0.0), axis=-1)
             learn = c.active & learning
             index = table.entry(s, action, n_actions, n_runs)
-            row, greedy, counts, memory, changes = c.row, c.greedy, c.counts, c.memory, c.changes
-            if n_envs == 1:  # one write per run: set the entry, and patch the row read this step
+            row, counts, memory, changes = c.row, c.counts, c.memory, c.changes
+            if n_envs == 1:  # one write per run: set the entry, and patch the rows read this step
                 new = jnp.where(learn, q_sa + a.alpha * (target - q_sa), q_sa)
                 q = table.set_entries(c.q, index[0], new[0])
-                hit = jnp.arange(n_actions) == action[..., None]  # (E, R, A), the entry written
-                greedy_after = qlearning.row_argmax(jnp.where(hit, new[..., None], q_s))
-                same = s_next == s
-                row = jnp.where(hit & same[..., None], new[..., None], q_next)
-                greedy = jnp.where(same, greedy_after, greedy_next)
+                row = jnp.where(hit & (s_next == s)[..., None], new[..., None], q_next)
                 if memory_kind == "incremental":
+                    greedy_after = qlearning.row_argmax(jnp.where(hit, new[..., None], q_s))
                     memory, changed = _track_greedy(c.memory, s[0], greedy_now[0], greedy_after[0],
                                                     first_touch, n_actions)
                     changes = changes + changed
             else:
                 q, counts = table.scatter_mean(c.q, c.counts, index, a.alpha * (target - q_sa), learn)
             return _StepCarry(t=t + 1, q=q, w=jnp.where(c.active, nxt.w, c.w), active=c.active & ~over,
-                              row=row, greedy=greedy, counts=counts, memory=memory, changes=changes,
+                              row=row, counts=counts, memory=memory, changes=changes,
                               steps=c.steps + jnp.sum(learn, axis=0, dtype=jnp.int32))
 
         def any_active(c: _StepCarry) -> Array:
             return (c.t < static.max_steps) & jnp.any(c.active)
 
         q_flat = state.q.reshape(-1)
-        first_row = table.rows(q_flat, discretise.state_index(w0, jnp.int32(0), grid), n_actions)
         empty = jnp.zeros((0,), jnp.float32)
         zeros = jnp.zeros((n_runs,), jnp.int32)
         start = _StepCarry(
             t=jnp.zeros((), jnp.int32), q=q_flat, w=w0, active=jnp.ones((n_envs, n_runs), bool),
-            row=first_row if n_envs == 1 else empty,
-            greedy=qlearning.row_argmax(first_row) if n_envs == 1 else jnp.zeros((0,), jnp.int32),
+            row=table.rows(q_flat, discretise.state_index(w0, jnp.int32(0), grid), n_actions)
+            if n_envs == 1 else empty,
             counts=jnp.zeros_like(q_flat) if n_envs > 1 else empty,
             memory=state.policy.reshape(-1) if memory_kind == "incremental" else jnp.zeros((0,), jnp.int32),
             changes=zeros, steps=zeros,
@@ -394,11 +386,6 @@ def make_train(static: TrainStatic):
         return state, jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]), logs)
 
     return init, run_chunk, train
-
-
-def _take(row: Array, action: Array) -> Array:
-    """``row[..., action]``: the value of one action of each row (E, R, A) -> (E, R)."""
-    return jnp.take_along_axis(row, action[..., None], axis=-1)[..., 0]
 
 
 def _track_greedy(memory: Array, s: Array, before: Array, after: Array, stamp: Array, n_actions: int):
