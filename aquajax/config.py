@@ -302,8 +302,9 @@ def resolve(cfg: Any) -> Setup:
         w_min, w_max, horizon,
     )
     if float(np.max(ref.weight)) > w_max:
+        top = grid.w_min + (grid.n_wbins - 1) * grid.dw
         log.warning(f"reference reaches {float(np.max(ref.weight)):.1f} g above discretise.w_max={w_max:g} g: "
-                    "heavier fish share the top weight bin")
+                    f"fish above {top:.1f} g share the top weight bin")
 
     episode_end = trainc.get("episode_end", "fixed")
     max_steps = trainc.get("max_steps")

@@ -102,7 +102,7 @@ def test_tank_forcing_uses_do_and_ignores_temperature(tmp_path, caplog):
 def test_reference_above_w_max_warns(caplog):
     with caplog.at_level(logging.WARNING, logger="aquajax.config"):
         _resolve(["mdp=tracking"])  # w_max 400; the Thailand reference ends at 433.33 g
-    assert ("reference reaches 433.3 g above discretise.w_max=400 g: heavier fish share the top weight bin"
+    assert ("reference reaches 433.3 g above discretise.w_max=400 g: fish above 406.2 g share the top weight bin"
             in _warnings(caplog))
     caplog.clear()
     with caplog.at_level(logging.WARNING, logger="aquajax.config"):
