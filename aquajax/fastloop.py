@@ -35,6 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from aquajax.loop import temperature_factor, water_factors
 from aquajax.train import TrainParams, TrainStatic
 
 _GOLDEN = 0x9E3779B97F4A7C15
@@ -124,27 +125,11 @@ def _growth_tables(pb: dict, n_a: int) -> tuple[list[float], list[float], int]:
     n_temp, tank = int(pb["n_temp"]), pb["tank"] > 0
     pv, kk = [], []
     for d in range(n_days):
-        DO, UIA = at(pb["DO"], d), at(pb["UIA"], d)
-        sig, vv = 1.0, 1.0
-        if g["apply_do_uia"]:
-            if DO <= g["DOmin"]:
-                sig = 0.0
-            elif DO <= g["DOcrit"]:
-                sig = (DO - g["DOmin"]) / (g["DOcrit"] - g["DOmin"])
-            if UIA >= g["UIAmax"]:
-                vv = 0.0
-            elif UIA >= g["UIAcrit"]:
-                vv = (g["UIAmax"] - UIA) / (g["UIAmax"] - g["UIAcrit"])
+        sig, vv = water_factors(at(pb["DO"], d), at(pb["UIA"], d), g)
         for act in range(n_a):
             f = pb["feeds"][act // n_temp]
             T = pb["temps"][act % n_temp] if tank else at(pb["T"], d)
-            if T > g["Topt"]:
-                den = (g["Topt"] - g["Tmin"]) if g["swap_tau_denominators"] else (g["Tmax"] - g["Topt"])
-                x = (T - g["Topt"]) / den
-            else:
-                den = (g["Tmax"] - g["Topt"]) if g["swap_tau_denominators"] else (g["Topt"] - g["Tmin"])
-                x = (g["Topt"] - T) / den
-            tau = math.exp(-g["kappa"] * x**4)
+            tau = temperature_factor(T, g)
             psi = g["h"] * g["rho"] * f * g["b"] * (1 - g["a"]) * tau * sig
             pv.append(psi * vv)
             kk.append(g["kmin"] * math.exp(g["j"] * (T - g["Tmin"])))

@@ -24,15 +24,19 @@ class LoopResult(NamedTuple):
     steps: int  # environment steps taken
 
 
-def _growth_step(w, f, T, DO, UIA, g, days):
-    """One Euler step of eq. 1 over ``days`` (plain floats)."""
+def temperature_factor(T, g) -> float:
+    """tau(T) of eq. 1 (plain floats; ``g`` a dict of growth coefficients)."""
     if T > g["Topt"]:
         den = (g["Topt"] - g["Tmin"]) if g["swap_tau_denominators"] else (g["Tmax"] - g["Topt"])
         x = (T - g["Topt"]) / den
     else:
         den = (g["Tmax"] - g["Topt"]) if g["swap_tau_denominators"] else (g["Topt"] - g["Tmin"])
         x = (g["Topt"] - T) / den
-    tau = math.exp(-g["kappa"] * x**4)
+    return math.exp(-g["kappa"] * x**4)
+
+
+def water_factors(DO, UIA, g) -> tuple[float, float]:
+    """(sigma(DO), v(UIA)) of eq. 1 (plain floats); both 1 when the preset ignores DO and UIA."""
     sig, vv = 1.0, 1.0
     if g["apply_do_uia"]:
         if DO <= g["DOmin"]:
@@ -43,6 +47,13 @@ def _growth_step(w, f, T, DO, UIA, g, days):
             vv = 0.0
         elif UIA >= g["UIAcrit"]:
             vv = (g["UIAmax"] - UIA) / (g["UIAmax"] - g["UIAcrit"])
+    return sig, vv
+
+
+def _growth_step(w, f, T, DO, UIA, g, days):
+    """One Euler step of eq. 1 over ``days`` (plain floats)."""
+    tau = temperature_factor(T, g)
+    sig, vv = water_factors(DO, UIA, g)
     k = g["kmin"] * math.exp(g["j"] * (T - g["Tmin"]))
     wc = max(w, g["w_floor"])
     psi = g["h"] * g["rho"] * f * g["b"] * (1 - g["a"]) * tau * sig
