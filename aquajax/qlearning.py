@@ -21,8 +21,8 @@ Array = jax.Array
 
 
 # From this many actions on, the row reductions below are XLA reductions; below it, unrolled
-# chains of elementwise maxima. Measured (aquajax-bench, one device): the chain is 25 % faster
-# for 6 cage actions, the reduction about twice as fast for 11 cage and 49 tank actions.
+# chains of elementwise maxima. Measured back to back on one device: the chain is 25 % faster
+# for 6 cage actions, the reduction 1.4-1.9x as fast for 11 cage actions and 2x for 49 tank actions.
 REDUCE_FROM = 8
 
 

@@ -5,11 +5,10 @@ A batch's tables are one array ``q`` of shape (S, R, A): entry (r, s, a) is
 values of one state of one run) is contiguous, so a step's read of it is one
 slice copy, and the rows of all runs for one state sit side by side: all runs
 are on the same step at every step and their states are close, so the reads
-and writes of a step touch a small region of memory. (Measured with
-``aquajax-bench``: 20 % faster than the run-fastest (S, A, R) layout for 6 cage
-actions, and the same for 49 tank actions; about twice as fast as ``vmap`` over
-per-run (S, A) tables.) The trainer works on the flat view (``q.reshape(-1)``,
-free).
+and writes of a step touch a small region of memory. (Measured back to back
+on one device, 4096 cage or 240 tank runs: 20 % faster than the run-fastest
+(S, A, R) layout for 6 cage actions, the same for 49 tank actions.) The
+trainer works on the flat view (``q.reshape(-1)``, free).
 
 Per-state arrays of the stopping rule have shape (S, R).
 """
