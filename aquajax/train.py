@@ -221,9 +221,8 @@ def episode_draws(key: Array, episode: Array, n_steps: int, n_envs: int) -> Arra
     return jax.random.uniform(jax.random.fold_in(key, episode), (n_steps, n_envs))
 
 
-def tables(state: TrainState, static: TrainStatic | None = None) -> Array:
+def tables(state: TrainState) -> Array:
     """The Q-tables of a batch as (R, S, A) (padded rows included)."""
-    del static
     return table.per_run(state.q)
 
 

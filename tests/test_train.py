@@ -62,7 +62,7 @@ def _trainer_vs_loop(static, params):
     state, log = jax.jit(fn)(key[None], _batch(params, 1))
     draws = lambda episode: np.asarray(train.episode_draws(key, episode, static.max_steps, 1))[:, 0]  # noqa: E731
     oracle = loop.run(static, params, draws=draws)
-    q = np.asarray(train.tables(state, static))[0].reshape(-1)
+    q = np.asarray(train.tables(state))[0].reshape(-1)
     return int(state.episode[0]), q, np.asarray(log.policy_changes)[:, 0], oracle
 
 
@@ -98,7 +98,7 @@ def test_batched_shapes_and_determinism():
     batched = _batch(params, dims.R)
     state, log = jax.jit(fn)(keys, batched)
     chex.assert_shape(state.q, (S, dims.R, A))
-    q = train.tables(state, static)
+    q = train.tables(state)
     chex.assert_shape(q, (dims.R, S, A))
     chex.assert_shape(state.policy, dims["SR"])
     chex.assert_shape([state.episode, state.stopped, state.unchanged], dims["R"])
@@ -108,7 +108,7 @@ def test_batched_shapes_and_determinism():
     assert not np.allclose(q[0], q[1])  # different seeds, different tables
     # Runs of a batch are independent: run 2 alone gives the same table as in the batch.
     alone, _ = jax.jit(fn)(keys[2:3], _batch(params, 1))
-    np.testing.assert_array_equal(train.tables(alone, static)[0], q[2])
+    np.testing.assert_array_equal(train.tables(alone)[0], q[2])
 
 
 def test_several_envs_average_duplicate_updates():
