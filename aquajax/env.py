@@ -131,6 +131,31 @@ def _at(x: Array, t: Array) -> Array:
     return x[jnp.minimum(t, x.shape[-1] - 1)]
 
 
+# The step index a step starts from under :func:`window`'s parameters.
+WINDOW_STEP = 1
+
+
+def window(params: EnvParams, t: Array, time_axis: int = -1) -> EnvParams:
+    """``params`` with each per-step series (``forcing``, ``w_ref``) cut to its values at steps
+    t - 1, t and t + 1 (clamped as :func:`step` clamps), the only ones a step from ``t`` reads.
+
+    A step from step ``WINDOW_STEP`` under the window is the step from step ``t`` under ``params``.
+    ``t`` is one step for all; ``time_axis`` is the series' time axis (it comes last in the
+    window), so a batch can keep its series time-major, each step's values side by side.
+    """
+    def cut(x: Array) -> Array:
+        at = lambda i: jax.lax.dynamic_index_in_dim(x, jnp.clip(i, 0, x.shape[time_axis] - 1), time_axis)  # noqa: E731
+        return jnp.moveaxis(jnp.concatenate([at(t - 1), at(t), at(t + 1)], axis=time_axis), time_axis, -1)
+
+    return params._replace(forcing=jax.tree_util.tree_map(cut, params.forcing), w_ref=cut(params.w_ref))
+
+
+def time_major(params: EnvParams) -> EnvParams:
+    """``params`` with the time axis of each per-step series moved first (for :func:`window`)."""
+    first = lambda x: jnp.moveaxis(x, -1, 0)  # noqa: E731
+    return params._replace(forcing=jax.tree_util.tree_map(first, params.forcing), w_ref=first(params.w_ref))
+
+
 def observe(state: EnvState, params: EnvParams) -> Obs:
     return Obs(w=state.w, t=state.t, w_ref=_at(params.w_ref, state.t))
 

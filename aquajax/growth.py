@@ -184,8 +184,8 @@ def growth_rate(
     """dw/dt in g/day (eq. 1) for weight ``w`` (g) and feeding level ``f`` in (0, 1]."""
     check_inputs(w=w, f=f, T=T, DO=DO, UIA=UIA)
     p = params
-    w = jnp.maximum(w, p.w_floor)
-    return psi(f, T, DO, p) * v(UIA, p) * w**p.m - k(T, p) * w**p.n
+    log_w = jnp.log(jnp.maximum(w, p.w_floor))  # w^m as exp(m log w): vectorised, unlike a power
+    return psi(f, T, DO, p) * v(UIA, p) * jnp.exp(p.m * log_w) - k(T, p) * jnp.exp(p.n * log_w)
 
 
 def integrate(

@@ -21,9 +21,11 @@ Array = jax.Array
 
 
 # From this many actions on, the row reductions below are XLA reductions; below it, unrolled
-# chains of elementwise maxima. Measured back to back on one device: the chain is 25 % faster
-# for 6 cage actions, the reduction 1.4-1.9x as fast for 11 cage actions and 2x for 49 tank actions.
-REDUCE_FROM = 8
+# chains of elementwise maxima, which XLA:CPU fuses into the loop that reads the row (its
+# reductions are separate kernels, and an argmax one is scalar). In traces of the trainer's step
+# (one device) the chains took 110 us against 240 us for the reductions on 1024 rows of 49 tank
+# actions, and they are faster for 6 and 11 cage actions; more than 64 actions are untested.
+REDUCE_FROM = 64
 
 
 def row_max(q: Array) -> Array:
@@ -53,6 +55,20 @@ def row_argmax(q: Array, axis: int = -1) -> Array:
         best = jnp.where(better, take(i), best)
         arg = jnp.where(better, jnp.int32(i), arg)
     return arg
+
+
+def row_argmax_max(q: Array, axis: int = -1) -> tuple[Array, Array]:
+    """(argmax, max) over ``axis`` in one pass, as :func:`row_argmax` and :func:`row_max`."""
+    axis = axis % q.ndim
+    if q.shape[axis] >= REDUCE_FROM:
+        return row_argmax(q, axis), jnp.max(q, axis=axis)
+    take = lambda i: jax.lax.index_in_dim(q, i, axis, keepdims=False)  # noqa: E731
+    best, arg = take(0), jnp.zeros(q.shape[:axis] + q.shape[axis + 1:], jnp.int32)
+    for i in range(1, q.shape[axis]):
+        better = take(i) > best
+        best = jnp.where(better, take(i), best)
+        arg = jnp.where(better, jnp.int32(i), arg)
+    return arg, best
 
 
 def td_error(q_tm1: Array, a_tm1: Array, r_t: Array, discount_t: Array, q_t: Array) -> Array:

@@ -42,13 +42,13 @@ def entry(s: Array, a: Array, n_actions: int, n_runs: int) -> Array:
 def rows(q_flat: Array, s: Array, n_actions: int) -> Array:
     """Action values of states ``s`` (..., R) of each run -> (..., R, A)."""
     n_runs = s.shape[-1]
-    return q_flat.reshape(-1, n_actions)[s * n_runs + jnp.arange(n_runs)]
+    return q_flat.reshape(-1, n_actions).at[s * n_runs + jnp.arange(n_runs)].get(mode="promise_in_bounds")
 
 
 def gather(x_flat: Array, s: Array) -> Array:
     """Per-state values ``x[s, r]`` of a flat (S, R) array, for ``s`` of shape (..., R)."""
     n_runs = s.shape[-1]
-    return x_flat[s * n_runs + jnp.arange(n_runs)]
+    return x_flat.at[s * n_runs + jnp.arange(n_runs)].get(mode="promise_in_bounds")
 
 
 def scatter(x_flat: Array, s: Array, value: Array) -> Array:

@@ -15,11 +15,15 @@ episodes, and inside a ``lax.while_loop`` over steps), so that a Python loop
 host callbacks in the hot loop; :func:`fit` splits the runs of a chunk over
 all local devices (both cores of a CPU, see ``aquajax.devices``).
 
-The tables of all runs live in one (S, R, A) array (:mod:`aquajax.table`). A
-step gathers one row per env: with one env per run the row of the next state,
-read for the bootstrap, is carried to the next step (patched where the step
-wrote into it), and the stopping rule's count of changed greedy actions is
-kept step by step (:func:`stop_memory`).
+The tables of all runs live in one (S, R, A) array (:mod:`aquajax.table`). With
+one env per run a step reads two rows of each run's table, each reduced in one
+pass: the next state's row before the write (its max for the bootstrap, its
+argmax the next greedy action) and the written row after the write (its argmax,
+the next greedy action if the run stays in its state, and the stopping rule's).
+The step carries only the greedy action, never a row: XLA fuses the step's
+per-run arithmetic into each (R, A) select that patches a carried row, once per
+action (in a trace of 1024 tank runs, 50-110 us per such select in a 450 us step). The stopping
+rule's count of changed greedy actions is kept step by step (:func:`stop_memory`).
 
 **Grids per run**: ``TrainParams.grid`` gives each run its own (dw, dt, w_min,
 bins) on a table padded to ``static.n_states`` rows, so that runs of different
@@ -131,10 +135,11 @@ class EpisodeLog(NamedTuple):
 
 class _StepCarry(NamedTuple):
     t: Array  # (), int32, step of the episode
+    s: Array  # (E, R), int32, each env's state
     q: Array  # (S * R * A,), the flat tables
     w: Array  # (E, R), g
     active: Array  # (E, R), bool, env still inside its episode
-    row: Array  # (E, R, A), Q-values of each env's current state (one env), else shape (0,)
+    greedy: Array  # (E, R), int32, the greedy action of each env's state (one env), else shape (0,)
     counts: Array  # (S * R * A,) all-zero scratch for duplicate writes (several envs), else shape (0,)
     memory: Array  # (S * R,), the incremental stopping rule's memory (stop_memory), else shape (0,)
     changes: Array  # (R,), int32, greedy actions changed so far this episode (incremental rule)
@@ -260,8 +265,10 @@ def make_train(static: TrainStatic):
     max_feed_actions = (jnp.arange(n_actions) // cfg.n_temp) == cfg.n_feed - 1
     # env.step for (E, R) arrays: envs share their run's parameters (leaves (R, ...)), or each env
     # has its own (leaves (R, E, ...), training under disturbance).
-    one_run = jax.vmap(lambda s, a, p: env.step(None, s, a, p, cfg), in_axes=(0, 0, 0))
-    env_step = jax.vmap(one_run, in_axes=(0, 0, 1 if static.per_env_systems else None))
+    # The state's step index is one for all envs: env.WINDOW_STEP of the step's env.window.
+    state_axes = env.EnvState(w=0, t=None, feed=0)
+    one_run = jax.vmap(lambda s, a, p: env.step(None, s, a, p, cfg), in_axes=(state_axes, 0, 0))
+    env_step = jax.vmap(one_run, in_axes=(state_axes, 0, 1 if static.per_env_systems else None))
     rollout = jax.vmap(evaluate.greedy_rollout, in_axes=(0, 0, None, 0))
 
     def grid_of(params: TrainParams, n_runs: int):
@@ -292,7 +299,8 @@ def make_train(static: TrainStatic):
         terminal = discretise.is_last_bins(w, t, grid)
         return terminal, terminal | (t >= static.max_steps)
 
-    def episode(state: TrainState, params: TrainParams) -> tuple[TrainState, EpisodeLog]:
+    def episode(state: TrainState, params: TrainParams, series: env.EnvParams) -> tuple[TrainState, EpisodeLog]:
+        """One episode of every run; ``series``: the envs' systems, :func:`env.time_major`."""
         a = params.agent
         n_runs = state.episode.shape[0]
         grid = grid_of(params, n_runs)
@@ -302,42 +310,41 @@ def make_train(static: TrainStatic):
         learning = ~state.stopped
         first_touch = (state.episode + 1) * n_actions  # the incremental memory's stamp of this episode
         if static.per_env_systems:
-            systems, w0 = params.envs, params.envs.w0.T.astype(jnp.float32)  # (R, E) -> (E, R)
+            w0 = params.envs.w0.T.astype(jnp.float32)  # (R, E) -> (E, R)
         else:
-            systems = params.env
             w0 = jnp.broadcast_to(params.env.w0, (n_envs, n_runs)).astype(jnp.float32)
 
         def step(c: _StepCarry) -> _StepCarry:
             """One decision of every env: act, step the system, update the table."""
-            t = c.t
-            s = discretise.state_index(c.w, t, grid)
-            q_s = c.row if n_envs == 1 else table.rows(c.q, s, n_actions)
-            greedy_now = qlearning.row_argmax(q_s)
+            t, s = c.t, c.s
+            if n_envs == 1:
+                greedy_now = c.greedy
+            else:
+                q_s = table.rows(c.q, s, n_actions)
+                greedy_now = qlearning.row_argmax(q_s)
             action = qlearning.explore_or(greedy_now, draws[t], p_greedy, n_actions)
-            env_state = env.EnvState(w=c.w, t=jnp.full(c.w.shape, t, jnp.int32), feed=jnp.zeros_like(c.w))
-            _, nxt, r, _, _ = env_step(env_state, action, systems)
+            env_state = env.EnvState(w=c.w, t=jnp.int32(env.WINDOW_STEP), feed=jnp.zeros_like(c.w))
+            _, nxt, r, _, _ = env_step(env_state, action, env.window(series, t, time_axis=0))
             terminal, over = done(nxt.w, t + 1, grid)
             s_next = discretise.state_index(nxt.w, t + 1, grid)
-            q_next = table.rows(c.q, s_next, n_actions)
-            target = r + jnp.where(terminal, 0.0, a.gamma) * qlearning.row_max(q_next)
-            hit = jnp.arange(n_actions) == action[..., None]  # (E, R, A), the action taken
-            q_sa = jnp.sum(jnp.where(hit, q_s, 0.0), axis=-1)
-            learn = c.active & learning
+            greedy_next, best_next = qlearning.row_argmax_max(table.rows(c.q, s_next, n_actions))
+            target = r + jnp.where(terminal, 0.0, a.gamma) * best_next
             index = table.entry(s, action, n_actions, n_runs)
-            row, counts, memory, changes = c.row, c.counts, c.memory, c.changes
-            if n_envs == 1:  # one write per run: set the entry, and patch the rows read this step
-                new = jnp.where(learn, q_sa + a.alpha * (target - q_sa), q_sa)
-                q = table.set_entries(c.q, index[0], new[0])
-                row = jnp.where(hit & (s_next == s)[..., None], new[..., None], q_next)
+            q_sa = c.q.at[index].get(mode="promise_in_bounds")
+            learn = c.active & learning
+            greedy, counts, memory, changes = c.greedy, c.counts, c.memory, c.changes
+            if n_envs == 1:  # one write per run: set the entry, then read the greedy action of its row
+                q = table.set_entries(c.q, index[0], jnp.where(learn, q_sa + a.alpha * (target - q_sa), q_sa)[0])
+                greedy_after = qlearning.row_argmax(table.rows(q, s, n_actions))
+                greedy = jnp.where(s_next == s, greedy_after, greedy_next)
                 if memory_kind == "incremental":
-                    greedy_after = qlearning.row_argmax(jnp.where(hit, new[..., None], q_s))
                     memory, changed = _track_greedy(c.memory, s[0], greedy_now[0], greedy_after[0],
                                                     first_touch, n_actions)
                     changes = changes + changed
             else:
                 q, counts = table.scatter_mean(c.q, c.counts, index, a.alpha * (target - q_sa), learn)
-            return _StepCarry(t=t + 1, q=q, w=jnp.where(c.active, nxt.w, c.w), active=c.active & ~over,
-                              row=row, counts=counts, memory=memory, changes=changes,
+            return _StepCarry(t=t + 1, s=s_next, q=q, w=jnp.where(c.active, nxt.w, c.w), active=c.active & ~over,
+                              greedy=greedy, counts=counts, memory=memory, changes=changes,
                               steps=c.steps + jnp.sum(learn, axis=0, dtype=jnp.int32))
 
         def any_active(c: _StepCarry) -> Array:
@@ -346,10 +353,11 @@ def make_train(static: TrainStatic):
         q_flat = state.q.reshape(-1)
         empty = jnp.zeros((0,), jnp.float32)
         zeros = jnp.zeros((n_runs,), jnp.int32)
+        s0 = discretise.state_index(w0, jnp.int32(0), grid)
         start = _StepCarry(
-            t=jnp.zeros((), jnp.int32), q=q_flat, w=w0, active=jnp.ones((n_envs, n_runs), bool),
-            row=table.rows(q_flat, discretise.state_index(w0, jnp.int32(0), grid), n_actions)
-            if n_envs == 1 else empty,
+            t=jnp.zeros((), jnp.int32), s=s0, q=q_flat, w=w0, active=jnp.ones((n_envs, n_runs), bool),
+            greedy=qlearning.row_argmax(table.rows(q_flat, s0, n_actions)) if n_envs == 1
+            else jnp.zeros((0,), jnp.int32),
             counts=jnp.zeros_like(q_flat) if n_envs > 1 else empty,
             memory=state.policy.reshape(-1) if memory_kind == "incremental" else jnp.zeros((0,), jnp.int32),
             changes=zeros, steps=zeros,
@@ -370,8 +378,10 @@ def make_train(static: TrainStatic):
         return new_state, log
 
     def run_chunk(state: TrainState, params: TrainParams) -> tuple[TrainState, EpisodeLog]:
+        series = env.time_major(params.envs if static.per_env_systems else params.env)
+
         def body(carry: TrainState, _):
-            new, log = episode(carry, params)
+            new, log = episode(carry, params, series)
             if not static.record_policy_changes:
                 log = log._replace(policy_changes=jnp.zeros_like(log.policy_changes))
             return new, log
@@ -521,6 +531,7 @@ def fit(
     should_stop: Callable[[], bool] | None = None,
     probe: Callable[[TrainState], str] | None = None,
     devices=None,
+    compact_from: int = 16,
 ) -> FitResult:
     """Train a batch of runs in jitted chunks, reporting progress and checkpointing between chunks.
 
@@ -542,6 +553,9 @@ def fit(
         slice of the batch (padded to a multiple of their number by repeating its last run),
         its chunks dispatched asynchronously so that the devices work at once; runs are
         independent, so results do not depend on the number of devices.
+      compact_from: once at most half the runs of a working batch of at least this many runs
+        still learn, the stopped ones leave it (the next chunk compiles for the smaller batch),
+        instead of stepping, masked, until the last run stops. 0: never. Results are the same.
 
     Stops early once every run has met its stopping rule.
     """
@@ -552,11 +566,12 @@ def fit(
             f"{n_runs} runs x {table_states(static)} states x {static.env.n_actions} actions = "
             f"{n_entries} table entries exceed the int32 index range; train fewer runs per call"
         )
+    if not (isinstance(compact_from, int) and compact_from >= 0):
+        raise ValueError(f"compact_from={compact_from!r} must be an integer >= 0 (0: never compact)")
     devices = list(jax.local_devices() if devices is None else devices)
-    padded = -(-n_runs // len(devices)) * len(devices)
     init, run_chunk, _ = make_train(static)
     state = jax.jit(init)(keys, params)
-    changes, steps = np.zeros((n_runs, 0), np.int32), np.zeros(n_runs, np.int64)
+    changes, steps = np.full((n_runs, 0), -1, np.int32), np.zeros(n_runs, np.int64)
     chunks_done = 0
     expected = {f"state.{k}": list(np.shape(v)) for k, v in state._asdict().items()}
     if checkpoint is not None and Path(checkpoint).is_file():
@@ -567,43 +582,90 @@ def fit(
         steps = np.asarray(leaves["env_steps"], np.int64)
         log.info("resuming from %s after %d episodes", checkpoint, int(np.asarray(state.episode).max()))
     chunk = jax.jit(run_chunk, donate_argnums=0)
-    parts = split_runs(pad_runs(state, padded), devices)
-    part_params = split_runs(pad_runs(params, padded), devices)
+    batch = _Working(state, params, np.flatnonzero(~np.asarray(state.stopped)), devices)
     n_chunks = -(-static.episodes // static.chunk)
     bar = _Progress(static.episodes, n_chunks, progress, int(np.asarray(state.episode).max()))
     logs, t_start, first = [changes], time.perf_counter(), 0.0
-    mine = lambda s: pad_runs(s, n_runs)  # noqa: E731  (the batch's own runs, padding dropped)
-    def field(name: str) -> np.ndarray:  # one (R,) field of the slices, on the host
-        return np.concatenate([np.asarray(getattr(p, name)) for p in parts])[:n_runs]
-
     try:
         for i in range(chunks_done, n_chunks):
-            if bool(np.all(field("stopped"))):
+            if batch.size == 0:
                 break
             t0 = time.perf_counter()
-            out = [chunk(s, p) for s, p in zip(parts, part_params, strict=True)]  # every device at once
-            parts = [s for s, _ in out]
-            log_chunk = jax.tree_util.tree_map(lambda *x: np.concatenate(x, axis=1), *[lg for _, lg in out])
-            logs.append(log_chunk.policy_changes.T[:n_runs])  # (R, chunk)
-            steps = steps + log_chunk.env_steps.astype(np.int64).sum(axis=0)[:n_runs]
+            log_chunk = batch.run(chunk)
+            logs.append(batch.per_run(log_chunk.policy_changes.T, n_runs, -1))  # (R, chunk)
+            steps = steps + batch.per_run(log_chunk.env_steps.astype(np.int64).sum(axis=0), n_runs, 0)
             if i == chunks_done:
                 first = time.perf_counter() - t0
+            learning = ~batch.field("stopped")
+            shrink = learning.any() and batch.compactable(compact_from)
+            if checkpoint is not None or probe is not None or shrink:
+                state = batch.merged(state)
             if checkpoint is not None:
-                ckpt.save(checkpoint, _state_leaves(mine(join_runs(parts)), np.concatenate(logs, axis=1), steps,
-                                                    i + 1), {"fingerprint": fingerprint})
-            done = int(field("episode").max())
-            bar.update(done, int(field("stopped").sum()), n_runs,
-                       (lambda p=parts: probe(mine(join_runs(p)))) if probe else (lambda: ""))
-            finished = i + 1 == n_chunks or bool(np.all(field("stopped")))
+                ckpt.save(checkpoint, _state_leaves(state, np.concatenate(logs, axis=1), steps, i + 1),
+                          {"fingerprint": fingerprint})
+            done = max(int(np.asarray(state.episode).max()), int(batch.field("episode").max()))
+            bar.update(done, n_runs - int(learning.sum()), n_runs,
+                       (lambda s=state: probe(s)) if probe else (lambda: ""))
+            if shrink:
+                batch = _Working(state, params, batch.live[learning], devices)
+            finished = i + 1 == n_chunks or not learning.any()
             if should_stop is not None and should_stop() and not finished:
                 raise Interrupted(done, static.episodes, checkpoint)
+            if not learning.any():
+                break
     finally:
         bar.close()
     seconds = time.perf_counter() - t_start
     n_new = len(logs) - 1
     steady = (seconds - first) / max(n_new - 1, 1)
     compile_seconds = max(first - steady, 0.0) if n_new > 1 else first
-    state = mine(join_runs(parts))
+    state = batch.merged(state)
     changes = np.concatenate(logs, axis=1)[:, : int(np.asarray(state.episode).max())]
     return FitResult(state=state, policy_changes=changes, seconds=seconds, compile_seconds=compile_seconds,
                      env_steps=steps)
+
+
+class _Working:
+    """The runs of a batch that :func:`fit` still trains, split over the devices.
+
+    ``live`` are their indices in the batch; the slices hold them first, then the last
+    one repeated up to a multiple of the number of devices.
+    """
+
+    def __init__(self, state: TrainState, params: TrainParams, live: np.ndarray, devices: list):
+        self.live, self.size = live, len(live)
+        padded = -(-self.size // len(devices)) * len(devices)
+        if self.size:
+            pick = jnp.asarray(live)
+            self.parts = split_runs(pad_runs(select_runs(state, pick), padded), devices)
+            self.params = split_runs(pad_runs(jax.tree_util.tree_map(lambda x: x[pick], params), padded), devices)
+
+    def run(self, chunk) -> EpisodeLog:
+        """One chunk on every device at once; the log's leaves (chunk, padded runs), on the host."""
+        out = [chunk(s, p) for s, p in zip(self.parts, self.params, strict=True)]
+        self.parts = [s for s, _ in out]
+        return jax.tree_util.tree_map(lambda *x: np.concatenate(x, axis=1), *[lg for _, lg in out])
+
+    def field(self, name: str) -> np.ndarray:
+        """One (live,) field of the working runs, on the host."""
+        return np.concatenate([np.asarray(getattr(p, name)) for p in self.parts])[: self.size]
+
+    def per_run(self, values: np.ndarray, n_runs: int, fill) -> np.ndarray:
+        """``values`` of the working runs (padded runs first axis) at their places in the whole batch."""
+        out = np.full((n_runs,) + values.shape[1:], fill, values.dtype)
+        out[self.live] = values[: self.size]
+        return out
+
+    def compactable(self, compact_from: int) -> bool:
+        """Whether at most half the working runs still learn, in a working batch of >= ``compact_from`` runs."""
+        return 0 < compact_from <= self.size and 2 * int((~self.field("stopped")).sum()) <= self.size
+
+    def merged(self, state: TrainState) -> TrainState:
+        """``state`` of the whole batch with the working runs' rows replaced by theirs."""
+        if not self.size:
+            return state
+        mine = select_runs(join_runs(self.parts), slice(0, self.size))
+        pick = jnp.asarray(self.live)
+        return TrainState(**{
+            k: getattr(state, k).at[(slice(None),) * _state_axis(k) + (pick,)].set(getattr(mine, k))
+            for k in TrainState._fields})

@@ -61,7 +61,10 @@ def test_training_under_a_zero_spread_disturbance_is_nominal_training():
     zero_setup = config.resolve(config.compose(base + ["train.disturbance=true"]))  # the `none` scenario
     assert zero_setup.static.per_env_systems
     (zero,), _ = pipeline.run(zero_setup, progress=False)
-    np.testing.assert_array_equal(nominal.q, zero.q)
+    # The same arithmetic, compiled into differently fused kernels (shared or per-env systems), may
+    # round differently (XLA:CPU contracts a multiply and an add into one FMA within a kernel).
+    np.testing.assert_allclose(zero.q, nominal.q, rtol=1e-6, atol=0)
+    np.testing.assert_array_equal(np.argmax(zero.q, -1), np.argmax(nominal.q, -1))
     (disturbed,), _ = pipeline.run(config.resolve(config.compose(base + ["disturbance=all", "train.disturbance=true"])),
                                    progress=False)
     assert not np.array_equal(nominal.q, disturbed.q)

@@ -246,3 +246,40 @@ def test_results_do_not_depend_on_the_number_of_devices(kwargs):
     np.testing.assert_array_equal(two.policy_changes, one.policy_changes)
     np.testing.assert_array_equal(two.env_steps, one.env_steps)
     assert two.state.q.shape[1] == 3
+
+
+def test_stopped_runs_leave_the_batch_with_the_same_results(tmp_path, monkeypatch):
+    """Compaction (stopped runs leave the working batch) changes no run's result, nor a resume."""
+    sizes = []
+    working = train._Working
+    monkeypatch.setattr(train, "_Working", lambda state, params, live, devices: sizes.append(len(live))
+                        or working(state, params, live, devices))
+    static, params = _setup(episodes=300, chunk=10)
+    batch = _batch(params, 5)
+    batch = batch._replace(agent=batch.agent._replace(stop_patience=jnp.array([2.0, 3.0, 4.0, 8.0, 0.0])))
+    keys = jax.random.split(jax.random.PRNGKey(3), 5)
+    masked = train.fit(static, batch, keys, progress=False, compact_from=0)
+    assert sizes == [5]
+    compacted = train.fit(static, batch, keys, progress=False, compact_from=1)
+    assert sizes[:2] == [5, 5] and sizes[2:] == [2, 1]  # the batch shrank twice
+    episodes = np.asarray(masked.state.episode)
+    assert len(set(episodes.tolist())) >= 3 and episodes[-1] == 300  # runs stopped at different chunks
+    for name in train.TrainState._fields:
+        np.testing.assert_array_equal(getattr(compacted.state, name), getattr(masked.state, name), err_msg=name)
+    np.testing.assert_array_equal(compacted.policy_changes, masked.policy_changes)
+    np.testing.assert_array_equal(compacted.env_steps, masked.env_steps)
+    # Interrupted once the batch has shrunk, then resumed: the same again.
+    path, calls = tmp_path / "ckpt.npz", []
+    stop = lambda: calls.append(1) or len(calls) == 12  # noqa: E731
+    with pytest.raises(train.Interrupted):
+        train.fit(static, batch, keys, progress=False, compact_from=1, checkpoint=path, should_stop=stop)
+    resumed = train.fit(static, batch, keys, progress=False, compact_from=1, checkpoint=path)
+    np.testing.assert_array_equal(resumed.state.q, masked.state.q)
+    np.testing.assert_array_equal(resumed.policy_changes, masked.policy_changes)
+    np.testing.assert_array_equal(resumed.env_steps, masked.env_steps)
+
+
+def test_bad_compaction_setting():
+    static, params = _setup()
+    with pytest.raises(ValueError, match="compact_from=-1 must be an integer >= 0"):
+        train.fit(static, _batch(params, 1), jax.random.PRNGKey(0)[None], progress=False, compact_from=-1)
