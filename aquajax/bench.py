@@ -142,6 +142,7 @@ def run_case(name: str, c_binary: str | None, c_note: str, quick: bool = False) 
         "states": static.grid.n_states, "actions": static.env.n_actions, "episodes_per_chunk": chunk,
         "q_tables_mb": round(table_mb, 1), "memory_budget_mb": round(budget_mb),
         "device": jax.devices()[0].platform, "devices": len(jax.local_devices()),
+        "parts": len(train.part_devices(runs, jax.local_devices())),
     }
     available = _available_mb()
     if out["device"] == "cpu" and available is not None and budget_mb > 0.8 * available:
@@ -150,7 +151,7 @@ def run_case(name: str, c_binary: str | None, c_note: str, quick: bool = False) 
     init, run_chunk, _ = train.make_train(static)
     params = jax.tree_util.tree_map(lambda x: jax.numpy.broadcast_to(x, (runs,) + np.shape(x)), setup.params)
     keys = jax.random.split(jax.random.PRNGKey(0), runs)
-    devices = jax.local_devices()  # the runs split over them, as train.fit does
+    devices = train.part_devices(runs, jax.local_devices())  # the runs cut into parts, as train.fit does
     padded = -(-runs // len(devices)) * len(devices)
     parts = train.split_runs(train.pad_runs(jax.jit(init)(keys, params), padded), devices)
     part_params = train.split_runs(train.pad_runs(params, padded), devices)

@@ -65,14 +65,16 @@ def set_entries(q_flat: Array, index: Array, value: Array) -> Array:
 def scatter_mean(q_flat: Array, counts: Array, index: Array, value: Array, mask: Array) -> tuple[Array, Array]:
     """``q[index] += value`` where several writes to one entry add their mean, not their sum.
 
-    ``counts`` is an all-zero scratch array shaped like ``q_flat``: the masked
-    writes are counted into it, read back, and cleared again (three
-    scatter/gathers of ``index.size`` elements instead of a pairwise
-    comparison). Returns the new table and the cleared scratch.
+    ``counts`` is an all-zero scratch array shaped like ``q_flat``: the masked writes
+    are counted into it, read back, and taken out again (three scatter/gathers of
+    ``index.size`` elements instead of a pairwise comparison). The clearing write
+    depends on the counts read, so that XLA updates the scratch in place rather than
+    copying it. Returns the new table and the cleared scratch.
     """
-    counts = qlearning.scatter_add(counts, index, mask.astype(jnp.float32))
-    seen = counts[index]
-    counts = counts.at[index].set(0.0, mode="promise_in_bounds")
+    once = mask.astype(jnp.float32)
+    counts = qlearning.scatter_add(counts, index, once)
+    seen = counts.at[index].get(mode="promise_in_bounds")
+    counts = qlearning.scatter_add(counts, index, -jnp.minimum(once, seen))  # seen >= 1 where masked
     update = jnp.where(mask, value / jnp.maximum(seen, 1.0), 0.0)
     return qlearning.scatter_add(q_flat, index, update), counts
 

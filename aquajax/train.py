@@ -44,7 +44,7 @@ Semantics:
   to an entry (s, a) visited by k envs is alpha times the mean of their k TD
   errors, all computed from the table before the step. With one env this is
   exactly the paper's sequential update. (The count k uses a scratch table as
-  large as the Q-tables, allocated only when ``n_envs > 1``.) With
+  large as the Q-tables, allocated only when ``n_envs > 1``: :func:`table.scatter_mean`.) With
   ``per_env_systems`` every env steps on its own system (``TrainParams.envs``,
   e.g. disturbed cages drawn once per run): one table learns from many cages.
 - **Stopping rule** (Algorithm 1): after every episode the greedy policy is
@@ -139,7 +139,7 @@ class _StepCarry(NamedTuple):
     q: Array  # (S * R * A,), the flat tables
     w: Array  # (E, R), g
     active: Array  # (E, R), bool, env still inside its episode
-    greedy: Array  # (E, R), int32, the greedy action of each env's state (one env), else shape (0,)
+    greedy: Array  # (E, R), int32, the greedy action of each env's state
     counts: Array  # (S * R * A,) all-zero scratch for duplicate writes (several envs), else shape (0,)
     memory: Array  # (S * R,), the incremental stopping rule's memory (stop_memory), else shape (0,)
     changes: Array  # (R,), int32, greedy actions changed so far this episode (incremental rule)
@@ -317,11 +317,7 @@ def make_train(static: TrainStatic):
         def step(c: _StepCarry) -> _StepCarry:
             """One decision of every env: act, step the system, update the table."""
             t, s = c.t, c.s
-            if n_envs == 1:
-                greedy_now = c.greedy
-            else:
-                q_s = table.rows(c.q, s, n_actions)
-                greedy_now = qlearning.row_argmax(q_s)
+            greedy_now = c.greedy
             action = qlearning.explore_or(greedy_now, draws[t], p_greedy, n_actions)
             env_state = env.EnvState(w=c.w, t=jnp.int32(env.WINDOW_STEP), feed=jnp.zeros_like(c.w))
             _, nxt, r, _, _ = env_step(env_state, action, env.window(series, t, time_axis=0))
@@ -341,8 +337,9 @@ def make_train(static: TrainStatic):
                     memory, changed = _track_greedy(c.memory, s[0], greedy_now[0], greedy_after[0],
                                                     first_touch, n_actions)
                     changes = changes + changed
-            else:
+            else:  # several writes per run: average them, then read the next states' rows again
                 q, counts = table.scatter_mean(c.q, c.counts, index, a.alpha * (target - q_sa), learn)
+                greedy = qlearning.row_argmax(table.rows(q, s_next, n_actions))
             return _StepCarry(t=t + 1, s=s_next, q=q, w=jnp.where(c.active, nxt.w, c.w), active=c.active & ~over,
                               greedy=greedy, counts=counts, memory=memory, changes=changes,
                               steps=c.steps + jnp.sum(learn, axis=0, dtype=jnp.int32))
@@ -351,14 +348,12 @@ def make_train(static: TrainStatic):
             return (c.t < static.max_steps) & jnp.any(c.active)
 
         q_flat = state.q.reshape(-1)
-        empty = jnp.zeros((0,), jnp.float32)
         zeros = jnp.zeros((n_runs,), jnp.int32)
         s0 = discretise.state_index(w0, jnp.int32(0), grid)
         start = _StepCarry(
             t=jnp.zeros((), jnp.int32), s=s0, q=q_flat, w=w0, active=jnp.ones((n_envs, n_runs), bool),
-            greedy=qlearning.row_argmax(table.rows(q_flat, s0, n_actions)) if n_envs == 1
-            else jnp.zeros((0,), jnp.int32),
-            counts=jnp.zeros_like(q_flat) if n_envs > 1 else empty,
+            greedy=qlearning.row_argmax(table.rows(q_flat, s0, n_actions)),
+            counts=jnp.zeros_like(q_flat) if n_envs > 1 else jnp.zeros((0,), jnp.float32),
             memory=state.policy.reshape(-1) if memory_kind == "incremental" else jnp.zeros((0,), jnp.int32),
             changes=zeros, steps=zeros,
         )
@@ -625,15 +620,31 @@ def fit(
                      env_steps=steps)
 
 
-class _Working:
-    """The runs of a batch that :func:`fit` still trains, split over the devices.
+# Most runs one jitted chunk call trains: a larger batch is cut into parts of at most this many
+# runs, dispatched one after the other on each device. Measured with aquajax-bench on 2 devices
+# (cage_16384x1): 2.6e7-2.9e7 env-steps/s in parts of 2048 runs against 1.5e7-2.3e7 in one part
+# per device, whose tables' rows for one state no longer fit the caches together.
+PART_RUNS = 2048
 
-    ``live`` are their indices in the batch; the slices hold them first, then the last
-    one repeated up to a multiple of the number of devices.
+
+def part_devices(n_runs: int, devices: list) -> list:
+    """The device of each part a batch of ``n_runs`` is cut into: every device in turn, as many
+    times as parts of at most :data:`PART_RUNS` runs need."""
+    rounds = max(1, -(-n_runs // (PART_RUNS * len(devices))))
+    return [d for _ in range(rounds) for d in devices]
+
+
+class _Working:
+    """The runs of a batch that :func:`fit` still trains, cut into parts over the devices
+    (:func:`part_devices`).
+
+    ``live`` are their indices in the batch; the parts hold them first, then the last
+    one repeated up to a multiple of the number of parts.
     """
 
     def __init__(self, state: TrainState, params: TrainParams, live: np.ndarray, devices: list):
         self.live, self.size = live, len(live)
+        devices = part_devices(self.size, devices)
         padded = -(-self.size // len(devices)) * len(devices)
         if self.size:
             pick = jnp.asarray(live)
