@@ -24,7 +24,8 @@ Array = jax.Array
 # chains of elementwise maxima, which XLA:CPU fuses into the loop that reads the row (its
 # reductions are separate kernels, and an argmax one is scalar). In traces of the trainer's step
 # (one device) the chains took 110 us against 240 us for the reductions on 1024 rows of 49 tank
-# actions, and they are faster for 6 and 11 cage actions; more than 64 actions are untested.
+# actions; for 11 cage actions the two were within the noise of back-to-back runs (1.5e7 against
+# 1.2e7-2.1e7 env-steps/s, 1024 runs, 2 devices). More than 64 actions are untested.
 REDUCE_FROM = 64
 
 

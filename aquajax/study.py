@@ -25,6 +25,7 @@ import argparse
 import itertools
 import logging
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -115,7 +116,7 @@ def shared_baselines(jobs: list[Job], trained: list) -> list[dict[str, suite.Res
     """Each job's baselines (name -> Result over its points), each distinct problem solved once.
 
     The calls (one per baseline and, for the table DP and table search, per grid) run on all
-    local devices at once, one thread per device."""
+    local devices at once, one thread per device, each taking the next call left."""
     first = [jax.tree_util.tree_map(lambda x, n=job.setup.seeds: x[::n], p)
              for job, (p, _, _) in zip(jobs, trained, strict=True)]
     tasks = []  # (name, grid or None, [[(job, point) sharing one problem], ...])
@@ -145,14 +146,22 @@ def shared_baselines(jobs: list[Job], trained: list) -> list[dict[str, suite.Res
         log.info(f"[aquajax] baseline {name}: {len(pick)} distinct problems in {result.seconds:.1f} s")
         return result
 
+    # Each device's thread takes the next unsolved task, the grid-free baselines (one large
+    # problem each) first, so that the devices finish together.
     devices = jax.local_devices()
-    lanes = [list(range(k, len(tasks), len(devices))) for k in range(len(devices))]  # tasks of each device
+    waiting = sorted(range(len(tasks)), key=lambda k: tasks[k][1] is not None)
+    lock, solved = threading.Lock(), [None] * len(tasks)
+
+    def work(device):
+        while True:
+            with lock:
+                if not waiting:
+                    return
+                k = waiting.pop(0)
+            solved[k] = solve(tasks[k], device)
+
     with ThreadPoolExecutor(max_workers=len(devices)) as pool:
-        done = pool.map(lambda lane, device: [solve(tasks[k], device) for k in lane], lanes, devices)
-    solved = [None] * len(tasks)
-    for lane, results in zip(lanes, done, strict=True):
-        for k, result in zip(lane, results, strict=True):
-            solved[k] = result
+        list(pool.map(work, devices))
     found: list[dict] = [{} for _ in jobs]
     for (name, _, groups), result in zip(tasks, solved, strict=True):
         for u, users in enumerate(groups):
