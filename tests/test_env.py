@@ -140,3 +140,24 @@ def test_discretise_bins():
         discretise.make(0, 7, 6.24, 400.0, 335)
     with pytest.raises(ValueError, match="dt=2.5"):
         discretise.make(10, 2.5, 6.24, 400.0, 335)
+
+
+@pytest.mark.parametrize("timing", ["current", "next", "previous"])
+def test_a_step_under_the_window_is_the_step(timing):
+    """env.window keeps what a step from t reads (t - 1, t, t + 1, clamped at both ends)."""
+    cfg, params = _cage(timing=timing)
+    n = len(REF.weight)
+    series = forcing.Forcing(T=jnp.linspace(28.0, 31.0, n), DO=jnp.linspace(0.5, 6.0, n),
+                             UIA=jnp.linspace(0.01, 0.5, n))
+    params = params._replace(forcing=series)
+    timed = env.time_major(params)
+    chex.assert_shape(timed.w_ref, (n,))
+    for t in (0, 1, 57, n - 2, n - 1, n + 3):
+        state = env.EnvState(w=jnp.float32(30.0 + t), t=jnp.int32(t), feed=jnp.float32(0.0))
+        _, want, r_want, _, info_want = env.step(None, state, jnp.int32(2), params, cfg)
+        for window in (env.window(params, jnp.int32(t)), env.window(timed, jnp.int32(t), time_axis=0)):
+            chex.assert_shape(window.w_ref, (3,))
+            _, got, r_got, _, info_got = env.step(None, state._replace(t=jnp.int32(env.WINDOW_STEP)),
+                                                  jnp.int32(2), window, cfg)
+            assert float(got.w) == float(want.w) and float(r_got) == float(r_want), t
+            assert float(info_got.error) == float(info_want.error) and float(info_got.T) == float(info_want.T)
