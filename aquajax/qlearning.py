@@ -46,23 +46,14 @@ def row_max(q: Array) -> Array:
 def row_argmax(q: Array, axis: int = -1) -> Array:
     """argmax over ``axis`` (first index among ties), int32; an unrolled chain like :func:`row_max`
     for few actions."""
-    axis = axis % q.ndim
-    if q.shape[axis] >= REDUCE_FROM:
-        return jnp.argmax(q, axis=axis).astype(jnp.int32)
-    take = lambda i: jax.lax.index_in_dim(q, i, axis, keepdims=False)  # noqa: E731
-    best, arg = take(0), jnp.zeros(q.shape[:axis] + q.shape[axis + 1:], jnp.int32)
-    for i in range(1, q.shape[axis]):
-        better = take(i) > best
-        best = jnp.where(better, take(i), best)
-        arg = jnp.where(better, jnp.int32(i), arg)
-    return arg
+    return row_argmax_max(q, axis)[0]
 
 
 def row_argmax_max(q: Array, axis: int = -1) -> tuple[Array, Array]:
     """(argmax, max) over ``axis`` in one pass, as :func:`row_argmax` and :func:`row_max`."""
     axis = axis % q.ndim
     if q.shape[axis] >= REDUCE_FROM:
-        return row_argmax(q, axis), jnp.max(q, axis=axis)
+        return jnp.argmax(q, axis=axis).astype(jnp.int32), jnp.max(q, axis=axis)
     take = lambda i: jax.lax.index_in_dim(q, i, axis, keepdims=False)  # noqa: E731
     best, arg = take(0), jnp.zeros(q.shape[:axis] + q.shape[axis + 1:], jnp.int32)
     for i in range(1, q.shape[axis]):
