@@ -22,8 +22,9 @@ argmax the next greedy action) and the written row after the write (its argmax,
 the next greedy action if the run stays in its state, and the stopping rule's).
 The step carries only the greedy action, never a row: XLA fuses the step's
 per-run arithmetic into each (R, A) select that patches a carried row, once per
-action (in a trace of 1024 tank runs, 50-110 us per such select in a 450 us step). The stopping
-rule's count of changed greedy actions is kept step by step (:func:`stop_memory`).
+action (in a trace of 1024 tank runs, 50-110 us per such select in a 450 us
+step). The stopping rule's count of changed greedy actions is kept step by step
+(:func:`stop_memory`).
 
 **Grids per run**: ``TrainParams.grid`` gives each run its own (dw, dt, w_min,
 bins) on a table padded to ``static.n_states`` rows, so that runs of different
@@ -44,7 +45,8 @@ Semantics:
   to an entry (s, a) visited by k envs is alpha times the mean of their k TD
   errors, all computed from the table before the step. With one env this is
   exactly the paper's sequential update. (The count k uses a scratch table as
-  large as the Q-tables, allocated only when ``n_envs > 1``: :func:`table.scatter_mean`.) With
+  large as the Q-tables, allocated only when ``n_envs > 1``; see
+  :func:`table.scatter_mean`.) With
   ``per_env_systems`` every env steps on its own system (``TrainParams.envs``,
   e.g. disturbed cages drawn once per run): one table learns from many cages.
 - **Stopping rule** (Algorithm 1): after every episode the greedy policy is
@@ -544,10 +546,10 @@ def fit(
         :class:`Interrupted` (e.g. on SIGINT/SIGTERM).
       probe: a cheap learning signal of the state, e.g. the mean greedy MAPE.
       devices: the devices the runs are split over (default: all local devices; on a CPU the
-        command lines make one per core, :mod:`aquajax.devices`). Each device trains an equal
-        slice of the batch (padded to a multiple of their number by repeating its last run),
-        its chunks dispatched asynchronously so that the devices work at once; runs are
-        independent, so results do not depend on the number of devices.
+        command lines make one per core, :mod:`aquajax.devices`). The batch is cut into equal
+        parts of at most :data:`PART_RUNS` runs, each device training as many (padded by
+        repeating its last run), their chunks dispatched asynchronously so that the devices
+        work at once; runs are independent, so results do not depend on the number of devices.
       compact_from: once at most half the runs of a working batch of at least this many runs
         still learn, the stopped ones leave it (the next chunk compiles for the smaller batch),
         instead of stepping, masked, until the last run stops. 0: never. Results are the same.
