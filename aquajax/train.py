@@ -594,7 +594,8 @@ def fit(
             if i == chunks_done:
                 first = time.perf_counter() - t0
             learning = ~batch.field("stopped")
-            shrink = learning.any() and batch.compactable(compact_from)
+            # Compact once at most half of a working batch of >= compact_from runs still learns.
+            shrink = learning.any() and 0 < compact_from <= batch.size and 2 * int(learning.sum()) <= batch.size
             if checkpoint is not None or probe is not None or shrink:
                 state = batch.merged(state)
             if checkpoint is not None:
@@ -668,10 +669,6 @@ class _Working:
         out = np.full((n_runs,) + values.shape[1:], fill, values.dtype)
         out[self.live] = values[: self.size]
         return out
-
-    def compactable(self, compact_from: int) -> bool:
-        """Whether at most half the working runs still learn, in a working batch of >= ``compact_from`` runs."""
-        return 0 < compact_from <= self.size and 2 * int((~self.field("stopped")).sum()) <= self.size
 
     def merged(self, state: TrainState) -> TrainState:
         """``state`` of the whole batch with the working runs' rows replaced by theirs."""
