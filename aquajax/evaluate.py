@@ -41,10 +41,24 @@ def greedy_rollout(
     ``stop_on="plan"``).
     """
     table = q.reshape(-1, config.n_actions)
+    return _table_rollout(lambda s: jnp.argmax(table[s]).astype(jnp.int32), params, config, grid,
+                          harvest_at_last_bins)
+
+
+def policy_rollout(
+    policy: Array, params: env.EnvParams, config: env.EnvConfig, grid: Discretiser, harvest_at_last_bins: bool = False
+) -> Rollout:
+    """Follow a table policy ``policy`` (S,) (an action index per state) for ``config.horizon`` steps:
+    :func:`greedy_rollout` of any table whose greedy actions are ``policy``."""
+    return _table_rollout(lambda s: policy[s].astype(jnp.int32), params, config, grid, harvest_at_last_bins)
+
+
+def _table_rollout(act, params, config, grid, harvest_at_last_bins) -> Rollout:
+    """Rollout of the action ``act(s)`` in each day's state s."""
 
     def body(state: env.EnvState, _):
         s = discretise.state_index(state.w, state.t, grid)
-        action = jnp.argmax(table[s]).astype(jnp.int32)
+        action = act(s)
         _, nxt, r, _, info = env.step(None, state, action, params, config)
         if harvest_at_last_bins:
             harvested = discretise.is_last_bins(state.w, state.t, grid)

@@ -115,11 +115,12 @@ def _point_key(params: train.TrainParams, i: int, with_gamma: bool) -> bytes:
 def shared_baselines(jobs: list[Job], trained: list) -> list[dict[str, suite.Result]]:
     """Each job's baselines (name -> Result over its points), each distinct problem solved once.
 
-    The calls (one per baseline and, for the table DP and table search, per grid) run on all
-    local devices at once, one thread per device, each taking the next call left."""
+    The calls (one per baseline and, for the table DP and table search, per grid; the table search
+    in its DP's call, which it starts from) run on all local devices at once, one thread per
+    device, each taking the next call left."""
     first = [jax.tree_util.tree_map(lambda x, n=job.setup.seeds: x[::n], p)
              for job, (p, _, _) in zip(jobs, trained, strict=True)]
-    tasks = []  # (name, grid or None, [[(job, point) sharing one problem], ...])
+    tasks = []  # (names, grid or None, [[(job, point) sharing one problem], ...])
     for name in dict.fromkeys(n for job in jobs for n in job.setup.baselines.names):
         uses_grid = name in GRID_BASELINES
         problems: dict = {}  # (grid, point key) -> [(job, point)]
@@ -131,20 +132,27 @@ def shared_baselines(jobs: list[Job], trained: list) -> list[dict[str, suite.Res
         by_grid: dict = {}
         for (grid, _), users in problems.items():
             by_grid.setdefault(grid, []).append(users)
-        tasks += [(name, grid, groups) for grid, groups in by_grid.items()]
+        for grid, groups in by_grid.items():
+            same = [k for k, (_, g, other) in enumerate(tasks) if g == grid and grid is not None and other == groups]
+            if same:  # the table search of the table DP's problems: one call, the DP solved once
+                names, _, _ = tasks[same[0]]
+                tasks[same[0]] = (names + (name,), grid, groups)
+            else:
+                tasks.append(((name,), grid, groups))
 
-    def solve(task, device):
-        name, grid, groups = task
+    def solve(task, device) -> dict[str, suite.Result]:
+        names, grid, groups = task
         setup, static = jobs[groups[0][0][0]].setup, jobs[groups[0][0][0]].setup.static
         pick = [users[0] for users in groups]
         with jax.default_device(device):
             env_params = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[
                 jax.tree_util.tree_map(lambda x, i=i: x[i], first[j].env) for j, i in pick])
             gamma = jnp.stack([first[j].agent.gamma[i] for j, i in pick])
-            result = suite.run(setup.baselines._replace(names=(name,)), env_params, gamma, static.env,
-                               grid or static.grid, static.episode_end, static.max_steps)[name]
-        log.info(f"[aquajax] baseline {name}: {len(pick)} distinct problems in {result.seconds:.1f} s")
-        return result
+            results = suite.run(setup.baselines._replace(names=names), env_params, gamma, static.env,
+                                grid or static.grid, static.episode_end, static.max_steps)
+        for name, result in results.items():
+            log.info(f"[aquajax] baseline {name}: {len(pick)} distinct problems in {result.seconds:.1f} s")
+        return results
 
     # Each device's thread takes the next unsolved task, the grid-free baselines (one large
     # problem each) first, so that the devices finish together.
@@ -163,10 +171,11 @@ def shared_baselines(jobs: list[Job], trained: list) -> list[dict[str, suite.Res
     with ThreadPoolExecutor(max_workers=len(devices)) as pool:
         list(pool.map(work, devices))
     found: list[dict] = [{} for _ in jobs]
-    for (name, _, groups), result in zip(tasks, solved, strict=True):
-        for u, users in enumerate(groups):
-            for j, i in users:
-                found[j].setdefault(name, []).append((i, u, result))
+    for (names, _, groups), results in zip(tasks, solved, strict=True):
+        for name in names:
+            for u, users in enumerate(groups):
+                for j, i in users:
+                    found[j].setdefault(name, []).append((i, u, results[name]))
     out = []
     for j, per_name in enumerate(found):
         job_results = {}

@@ -34,6 +34,30 @@ def _numpy_return(f, w_ref, lam):
     return total
 
 
+@pytest.mark.parametrize("timing", ["next", "current", "previous"])
+def test_plan_gradient_is_the_autodiff_gradient(timing):
+    """The adjoint gradient of a plan's reward, in the logits and the start weight, equals reverse-mode
+    autodiff through the day-by-day scan, for every reward timing and for a window past the horizon."""
+    params, cfg = _cage(timing=timing)
+    z = 0.5 * jax.random.normal(jax.random.PRNGKey(1), (cfg.horizon, 2))
+
+    def plain(z, w0, t0):
+        def body(w, zt):
+            w_next, r = control._day(w, zt[0], zt[1], params, cfg)
+            return w_next, r
+        return jnp.sum(jax.lax.scan(body, w0, (z, t0 + jnp.arange(len(z), dtype=jnp.int32)))[1])
+
+    for t0, days in ((0, cfg.horizon), (cfg.horizon - 10, 25)):
+        state = env.EnvState(w=jnp.float32(7.0 + t0), t=jnp.int32(t0), feed=jnp.float32(0.0))
+        ours = jax.value_and_grad(lambda z, w, s=state: control.plan_return(z, s._replace(w=w), params, cfg),
+                                  argnums=(0, 1))(z[:days], state.w)
+        autodiff = jax.value_and_grad(plain, argnums=(0, 1))(z[:days], state.w, t0)
+        np.testing.assert_allclose(float(ours[0]), float(autodiff[0]), rtol=1e-6)
+        np.testing.assert_allclose(np.asarray(ours[1][0]), np.asarray(autodiff[1][0]), rtol=1e-4, atol=1e-7)
+        np.testing.assert_allclose(float(ours[1][1]), float(autodiff[1][1]), rtol=1e-4)
+        assert float(jnp.max(jnp.abs(ours[1][0][-1]))) > 0 or t0 > 0  # the last day's feed counts
+
+
 def test_oracle_agrees_with_scipy_on_a_short_horizon():
     params, cfg = _cage()
     plan = jax.jit(lambda p: control.oracle(p, cfg, EXACT))(params)
@@ -139,6 +163,22 @@ def test_table_search_never_loses_reward_and_finds_better_tables():
     two = dp.search_table(start, params, cfg, grid, sweeps=2)
     assert objective(start) < objective(one) <= objective(two) + 1e-6
     assert one.shape == start.shape and one.dtype == start.dtype
+
+
+def test_table_search_after_the_dp_is_the_table_search_alone():
+    """The suite's table search starts from the table DP's result when both run; alone it solves the
+    DP itself: the same table and rollout either way."""
+    params, cfg, grid, g = _table_setup()
+    points = jax.tree_util.tree_map(lambda x: jnp.stack([x, x]), params._replace(lam=jnp.float32(0.1)))
+    points = points._replace(lam=jnp.array([0.1, 0.3], jnp.float32))
+    options = suite.Options(names=("table_search", "dp"), dp_weights_per_bin=4, search_sweeps=1)
+    both = suite.run(options, points, jnp.stack([g, g]), cfg, grid)
+    alone = suite.run(options._replace(names=("table_search",)), points, jnp.stack([g, g]), cfg, grid)
+    assert list(both) == ["table_search", "dp"]
+    np.testing.assert_array_equal(both["table_search"].extra["q"], alone["table_search"].extra["q"])
+    np.testing.assert_array_equal(both["table_search"].rollout.w, alone["table_search"].rollout.w)
+    assert both["table_search"].seconds > both["dp"].seconds  # it counts the DP it starts from
+    assert not np.array_equal(both["table_search"].extra["q"][0], both["table_search"].extra["q"][1])
 
 
 def test_farm_table_maps_rations_to_feeding_levels():

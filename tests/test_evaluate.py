@@ -34,3 +34,16 @@ def test_harvest_at_last_bins_holds_the_weight():
     np.testing.assert_array_equal(harvested.f[50:], 0.0)
     np.testing.assert_array_equal(harvested.ration[50:], 0.0)
     assert float(full.w[-1]) > float(harvested.w[-1])
+
+
+def test_policy_rollout_is_the_greedy_rollout_of_its_table():
+    """A table policy's rollout is the greedy rollout of any table with those greedy actions."""
+    _, params, cfg, grid = _setup()
+    q = jnp.asarray(np.random.default_rng(0).normal(size=(grid.n_states, cfg.n_actions)), jnp.float32)
+    policy = jnp.argmax(q, axis=-1).astype(jnp.int32)
+    for harvest in (False, True):
+        greedy = evaluate.greedy_rollout(q, params, cfg, grid, harvest)
+        follow = evaluate.policy_rollout(policy, params, cfg, grid, harvest)
+        for a, b in zip(greedy, follow, strict=True):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert len(set(np.asarray(greedy.action).tolist())) > 1  # the random table switches actions

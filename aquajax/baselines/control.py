@@ -21,6 +21,7 @@ iterations, and starts again from its solution ``restarts`` times.
 
 from __future__ import annotations
 
+from functools import partial
 from typing import NamedTuple
 
 import jax
@@ -62,15 +63,65 @@ def controls_from_logits(z: Array, state: env.EnvState, params: env.EnvParams, c
 
 def plan_return(z: Array, state: env.EnvState, params: env.EnvParams, config: env.EnvConfig) -> Array:
     """Undiscounted reward of applying logits ``z`` (L, 2) from ``state`` for L days (days past
-    the culture period count nothing)."""
+    the culture period count nothing).
 
-    def day(s: env.EnvState, z_t: Array):
-        f, T = controls_from_logits(z_t, s, params, config)
-        _, nxt, r, _, _ = env.apply_controls(s, f, T, params, config)
-        return nxt, jnp.where(s.t < config.horizon, r, 0.0)
+    Differentiable in ``z`` and ``state.w`` by the adjoint recursion of the weight (see
+    :func:`_plan_return_vjp`); ``params`` and ``state.t`` are held constant (no gradient).
+    """
+    return _plan_total(z, state.w, jax.lax.stop_gradient(state.t), jax.lax.stop_gradient(params), config)
 
-    _, r = jax.lax.scan(day, state, z)
-    return jnp.sum(r)
+
+def _day(w: Array, z_t: Array, t: Array, params: env.EnvParams, config: env.EnvConfig):
+    """(weight after the day, its reward) from weight ``w`` on day ``t`` under logits ``z_t`` (2,)."""
+    s = env.EnvState(w=w, t=t, feed=jnp.zeros_like(w))
+    f, T = controls_from_logits(z_t, s, params, config)
+    _, nxt, r, _, _ = env.apply_controls(s, f, T, params, config)
+    return nxt.w, jnp.where(t < config.horizon, r, 0.0)
+
+
+def _trajectory(z, w0, t0, params, config):
+    """Weights before each day (L,) and the rewards (L,) of the plan ``z`` (L, 2)."""
+
+    def body(w, zt_t):
+        z_t, t = zt_t
+        w_next, r = _day(w, z_t, t, params, config)
+        return w_next, (w, r)
+
+    days = t0 + jnp.arange(z.shape[0], dtype=jnp.int32)
+    _, (w, r) = jax.lax.scan(body, w0, (z, days))
+    return w, r, days
+
+
+@partial(jax.custom_vjp, nondiff_argnums=(4,))
+def _plan_total(z, w0, t0, params, config):
+    return jnp.sum(_trajectory(z, w0, t0, params, config)[1])
+
+
+def _plan_total_fwd(z, w0, t0, params, config):
+    w, r, days = _trajectory(z, w0, t0, params, config)
+    return jnp.sum(r), (z, w, days, params)
+
+
+def _plan_return_vjp(config, residuals, g):
+    """Gradient of the plan's reward by the adjoint of the weight recursion w' = F(w, z_t, t).
+
+    With the local derivatives of every day's (F, r) in (w, z_t), taken at once over the days of
+    the forward pass, lam_t = dr_t/dw_t + lam_{t+1} dF_t/dw_t (lam_L = 0) and
+    dJ/dz_t = dr_t/dz_t + lam_{t+1} dF_t/dz_t: one scalar backward recursion instead of the
+    reverse pass of the whole step."""
+    z, w, days, params = residuals
+    local = jax.vmap(jax.jacfwd(lambda w_t, z_t, t: _day(w_t, z_t, t, params, config), argnums=(0, 1)))
+    (dF_dw, dF_dz), (dr_dw, dr_dz) = local(w, z, days)
+
+    def back(lam_next, d):
+        F_w, F_z, r_w, r_z = d
+        return r_w + lam_next * F_w, r_z + lam_next * F_z
+
+    lam0, grad_z = jax.lax.scan(back, jnp.zeros((), w.dtype), (dF_dw, dF_dz, dr_dw, dr_dz), reverse=True)
+    return g * grad_z, g * lam0, None, None
+
+
+_plan_total.defvjp(_plan_total_fwd, _plan_return_vjp)
 
 
 def minimise(loss, z0: Array, options: SolverOptions) -> tuple[Array, Array]:

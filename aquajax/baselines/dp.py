@@ -161,15 +161,14 @@ def table_policy_value(model: TableModel, policy: Array, gamma: Array, tol: floa
 def search_table(policy: Array, params: env.EnvParams, config: env.EnvConfig, grid: Discretiser,
                  sweeps: int) -> Array:
     """Coordinate ascent on a table policy (S,) along its greedy rollout (see the module docstring)."""
-    n_actions = config.n_actions
 
     def objective(p):
-        return jnp.sum(evaluate.greedy_rollout(jax.nn.one_hot(p, n_actions), params, config, grid).reward)
+        return jnp.sum(evaluate.policy_rollout(p, params, config, grid).reward)
 
     def improve(t, p):
-        rollout = evaluate.greedy_rollout(jax.nn.one_hot(p, n_actions), params, config, grid)
+        rollout = evaluate.policy_rollout(p, params, config, grid)
         s = discretise.state_index(rollout.w[t % config.horizon], t % config.horizon, grid)
-        trials = jax.vmap(lambda a: p.at[s].set(a))(jnp.arange(n_actions, dtype=p.dtype))
+        trials = jax.vmap(lambda a: p.at[s].set(a))(jnp.arange(config.n_actions, dtype=p.dtype))
         best = jnp.argmax(jax.vmap(objective)(trials))
         return trials[best]
 

@@ -126,15 +126,17 @@ def _dp(o: Options, pb: Problem) -> Result:
     return _result(rollout, s, q=solution.q, iterations=solution.iterations)
 
 
-def _table_search(o: Options, pb: Problem) -> Result:
-    def search(p, g):
-        _, solution = _table_dp(o, pb, p, g)
-        policy = dp.search_table(jnp.argmax(solution.q, axis=-1), p, pb.config, pb.grid, o.search_sweeps)
-        q = jax.nn.one_hot(policy, pb.config.n_actions)
-        return evaluate.greedy_rollout(q, p, pb.config, pb.grid), q
+def _table_search(o: Options, pb: Problem, solved: Result | None = None) -> Result:
+    """Table search from the table DP's greedy table (``solved``: the DP's result, computed
+    here if not given); its seconds include the DP's."""
+    solved = _dp(o, pb) if solved is None else solved
 
-    (rollout, q), s = _per_point(search, pb.env_params, pb.gamma)
-    return _result(rollout, s, q=q)
+    def search(p, q_dp):
+        policy = dp.search_table(jnp.argmax(q_dp, axis=-1), p, pb.config, pb.grid, o.search_sweeps)
+        return evaluate.policy_rollout(policy, p, pb.config, pb.grid), jax.nn.one_hot(policy, pb.config.n_actions)
+
+    (rollout, q), s = _per_point(search, pb.env_params, solved.extra["q"])
+    return _result(rollout, s + solved.seconds, q=q)
 
 
 def _dp_fine(o: Options, pb: Problem) -> Result:
@@ -180,4 +182,10 @@ def run(
     check_options(options)
     temperature = jax.vmap(lambda p: farm.tank_temperature(p, options.tank_temperature))(env_params)
     problem = Problem(env_params, gamma, temperature, config, grid, episode_end, max_steps)
-    return {name: _RUNNERS[name](options, problem) for name in options.names}
+    results: dict[str, Result] = {}
+    for name in sorted(options.names, key=NAMES.index):  # the table DP before the table search built on it
+        if name == "table_search":
+            results[name] = _table_search(options, problem, results.get("dp"))
+        else:
+            results[name] = _RUNNERS[name](options, problem)
+    return {name: results[name] for name in options.names}
