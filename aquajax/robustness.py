@@ -24,6 +24,7 @@ import argparse
 import json
 import sys
 import time
+from functools import partial
 from pathlib import Path
 from typing import NamedTuple
 
@@ -68,7 +69,10 @@ def policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options |
     ``q_tables``: (seeds, S, A) trained tables. The baselines of ``options.names`` are
     recomputed on the setup's nominal model first (once; reuse the result across scenarios).
     """
-    return {name: jax.jit(jax.vmap(fn)) for name, fn in _policies(setup, q_tables, options).items()}
+    # MPC's L-BFGS solves go one system after the other: batched, their nested while loops run every
+    # system until the slowest is done, several times slower (aquajax.baselines.suite).
+    return {name: jax.jit(partial(jax.lax.map, fn) if name == "mpc" else jax.vmap(fn))
+            for name, fn in _policies(setup, q_tables, options).items()}
 
 
 def _policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options | None) -> dict:

@@ -105,13 +105,20 @@ def _per_point(fn, *args):
     return _timed(jax.jit(jax.vmap(fn)), *args)
 
 
+def _point_by_point(fn, *args):
+    """As :func:`_per_point`, the points solved one after the other (``lax.map``), for the L-BFGS
+    solvers: batched, their nested while loops run every point until the slowest is done, and ran
+    6x slower than one point at a time (oracle, 3 tank problems: 17 ms against 2.9 ms an iteration)."""
+    return _timed(jax.jit(lambda *a: jax.lax.map(lambda x: fn(*x), a)), *args)
+
+
 def _oracle(o: Options, pb: Problem) -> Result:
-    plan, s = _per_point(lambda p: control.oracle(p, pb.config, o.solver), pb.env_params)
+    plan, s = _point_by_point(lambda p: control.oracle(p, pb.config, o.solver), pb.env_params)
     return _result(plan.rollout, s, iterations=plan.iterations)
 
 
 def _mpc(o: Options, pb: Problem) -> Result:
-    plan, s = _per_point(lambda p: control.mpc(p, pb.config, o.mpc_window, o.mpc_solver), pb.env_params)
+    plan, s = _point_by_point(lambda p: control.mpc(p, pb.config, o.mpc_window, o.mpc_solver), pb.env_params)
     return _result(plan.rollout, s, iterations=plan.iterations)
 
 
