@@ -112,11 +112,17 @@ def _backward(model: TableModel, gamma: Array, tol: float, max_iter: int, policy
     def solve_bin(v_later: Array, b: Array):
         r, nw, same, go = (x[b] for x in (model.reward, model.next_wbin, model.same_tbin, model.carry_on))
         wb = weight[b]
-        later = v_later[nw]
+        # Q = base + P v_here: the samples' mean reward and value of the later bin, and the
+        # (Wb, A, Wb) matrix of the discounted probabilities of staying in the bin.
+        base = jnp.sum(wb * (r + gamma * go * jnp.where(same, 0.0, v_later[nw])), axis=-1) / norm[b]
+        n_wbins, n_actions = r.shape[:2]
+        rows = jnp.broadcast_to(jnp.arange(n_wbins)[:, None, None], nw.shape)
+        cols = jnp.broadcast_to(jnp.arange(n_actions)[None, :, None], nw.shape)
+        stay = jnp.zeros((n_wbins, n_actions, n_wbins), jnp.float32).at[rows, cols, nw].add(
+            wb * gamma * go * same / norm[b][..., None])
 
         def q_of(v_here):
-            v_next = jnp.where(same, v_here[nw], later)
-            return jnp.sum(wb * (r + gamma * go * v_next), axis=-1) / norm[b]
+            return base + stay @ v_here
 
         def value(q):
             if policy is None:
