@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from aquajax import config, discretise, env, evaluate, forcing, growth, qlearning, reference
+from aquajax import config, discretise, env, evaluate, forcing, growth, metrics, qlearning, reference
 from aquajax.baselines import control, dp, farm, suite
 
 P = growth.preset("thailand")
@@ -93,6 +93,18 @@ def test_mpc_over_the_whole_period_is_the_oracle():
     # A one-day window is greedy: it cannot see that today's feed is tomorrow's weight... and does worse.
     myopic = control.mpc(params, cfg, 1, control.SolverOptions(50, 1e-6, 1))
     assert float(myopic.objective) < float(oracle.objective)
+
+
+def test_mpc_does_not_stick_at_a_feeding_bound():
+    """Under the L2&L1 reward (feed cost linear in f) a day's plan runs into the lowest feeding level;
+    the clipped warm start lets the next day's solve leave it (unclipped, MPC starved the fish from
+    day 60 on: MAPE 114 %, objective -88 against the oracle's -7.5)."""
+    setup = config.resolve(config.compose(["mdp=tracking", "reward=l2_l1"]))
+    params, cfg = setup.params.env, setup.static.env
+    mpc = jax.jit(lambda p: control.mpc(p, cfg, 56, setup.baselines.mpc_solver))(params)
+    oracle = jax.jit(lambda p: control.oracle(p, cfg, control.SolverOptions(500, 1e-5, 1)))(params)
+    assert float(mpc.objective) > 1.05 * float(oracle.objective)  # objectives < 0: within 5 %
+    assert float(metrics.summary(mpc.rollout.w, mpc.rollout.w_ref, mpc.rollout.ration)["mape"]) < 2.0
 
 
 def _table_setup(n_steps=56, dw=10.0, dt=7, gamma=1.0):

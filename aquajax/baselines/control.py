@@ -15,7 +15,8 @@ iterations, and starts again from its solution ``restarts`` times.
   stocking weight; it sees the model, so no policy of the same bounds can
   collect more reward undisturbed.
 - **mpc**: each day, from the weight measured that day, re-plan the next
-  ``window`` days (warm-started from yesterday's plan shifted by one day) and
+  ``window`` days (warm-started from yesterday's plan shifted by one day, its
+  logits clipped to +-``LOGIT_LIMIT`` so that no day starts stuck at a bound) and
   apply the first; the planner uses the nominal model, the plant may differ.
 """
 
@@ -26,6 +27,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 import optax.tree_utils as otu
 
@@ -156,8 +158,14 @@ def _lbfgs(loss, z0: Array, options: SolverOptions) -> tuple[Array, Array]:
     return z, otu.tree_get(state, "count")
 
 
+# Starting points keep every control this close (relative to its range) to its bounds or further:
+# at a logit of -9.2 the sigmoid's slope is 1e-4, and beyond it the solver can no longer move.
+BOUND_MARGIN = 1e-4
+LOGIT_LIMIT = float(np.log(1 - BOUND_MARGIN) - np.log(BOUND_MARGIN))
+
+
 def _logit(x: Array, lo: Array, hi: Array) -> Array:
-    u = jnp.clip((x - lo) / (hi - lo), 1e-4, 1 - 1e-4)
+    u = jnp.clip((x - lo) / (hi - lo), BOUND_MARGIN, 1 - BOUND_MARGIN)
     return jnp.log(u) - jnp.log1p(-u)
 
 
@@ -224,7 +232,8 @@ def mpc(
         z_warm, total = memory
         z, iterations = minimise(lambda z: -plan_return(z, state, params, config), z_warm, options)
         f, T = controls_from_logits(z[0], state, params, config)
-        shifted = jnp.concatenate([z[1:], z[-1:]])
+        # The warm start within LOGIT_LIMIT: a day pushed to a bound would stay there for good.
+        shifted = jnp.clip(jnp.concatenate([z[1:], z[-1:]]), -LOGIT_LIMIT, LOGIT_LIMIT)
         return (shifted, total + iterations), f, T
 
     rollout, (_, iterations) = evaluate.control_rollout(decide, (z0, jnp.zeros((), jnp.int32)), plant, config)
