@@ -122,14 +122,13 @@ def _mpc(o: Options, pb: Problem) -> Result:
     return _result(plan.rollout, s, iterations=plan.iterations)
 
 
-def _table_dp(o: Options, pb: Problem, p: env.EnvParams, gamma: jax.Array):
-    model = dp.table_model(p, pb.config, pb.grid, o.dp_weights_per_bin, pb.episode_end, pb.max_steps)
-    solution = dp.solve_table(model, gamma, o.dp_tol)
-    return evaluate.greedy_rollout(solution.q, p, pb.config, pb.grid), solution
-
-
 def _dp(o: Options, pb: Problem) -> Result:
-    (rollout, solution), s = _per_point(lambda p, g: _table_dp(o, pb, p, g), pb.env_params, pb.gamma)
+    def table_dp(p, gamma):
+        model = dp.table_model(p, pb.config, pb.grid, o.dp_weights_per_bin, pb.episode_end, pb.max_steps)
+        solution = dp.solve_table(model, gamma, o.dp_tol)
+        return evaluate.greedy_rollout(solution.q, p, pb.config, pb.grid), solution
+
+    (rollout, solution), s = _per_point(table_dp, pb.env_params, pb.gamma)
     return _result(rollout, s, q=solution.q, iterations=solution.iterations)
 
 
