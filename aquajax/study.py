@@ -9,7 +9,9 @@ its Hydra sweeper values, e.g. Table 4's dw x dt), exactly as ``aquajax-train
 +experiment=<name> mdp=<preset>`` would run them. Jobs whose training differs only in numbers
 (hyperparameters, rewards, and the discretisation: dw, dt and the weight grid's edges, on
 tables padded to the largest grid) train in one call: for the paper's study, all 240 tank
-runs of Tables 4-6 and Fig. 6 in one, the cage figure in another. A run's result is the one
+runs of Tables 4-6 and Fig. 6 in one, the cage figure in another. A run repeated in several
+jobs (the same settings and seed: Table 4's dw10_dt7 L2 point is also a row of Tables 5 and 6
+and Fig. 6) trains once, so the tank call trains 210 distinct runs. A run's result is the one
 it would have alone (tested). The baselines that do not read the learner's grid or discount
 (oracle, MPC, fine DP, farm table, constant ration) are computed once per distinct system and
 reward; the table DP and table search once per distinct grid, system, reward and discount.
@@ -90,19 +92,38 @@ def train_together(jobs: list[Job], progress: bool = True):
               for job, (p, k, _) in zip(jobs, batches, strict=True)]
     joined = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *params)
     keys = jnp.concatenate([k for _, k, _ in batches])
+    distinct, of_run = distinct_runs(joined, keys)
     n_states = max(job.setup.static.grid.n_states for job in jobs)
     static = jobs[0].setup.static._replace(n_states=n_states)
-    log.info(f"[aquajax] training {len(keys)} runs of {len(jobs)} jobs in one call "
-             f"({static.env.system}, {n_states} states x {static.env.n_actions} actions per table)")
-    result = train.fit(static, joined, keys, progress=progress)
+    log.info(f"[aquajax] training {len(distinct)} distinct runs ({len(keys)} with the repeats) of {len(jobs)} jobs "
+             f"in one call ({static.env.system}, {n_states} states x {static.env.n_actions} actions per table)")
+    pick = jnp.asarray(distinct)
+    result = train.fit(static, jax.tree_util.tree_map(lambda x: x[pick], joined), keys[pick], progress=progress)
     out, start = [], 0
     for p, (_, k, points) in zip(params, batches, strict=True):
-        rows = slice(start, start + len(k))
+        rows = of_run[start:start + len(k)]
         start += len(k)
-        part = result._replace(state=train.select_runs(result.state, rows), policy_changes=result.policy_changes[rows],
-                               env_steps=result.env_steps[rows])
+        part = result._replace(state=train.select_runs(result.state, jnp.asarray(rows)),
+                               policy_changes=result.policy_changes[rows], env_steps=result.env_steps[rows])
         out.append((p._replace(grid=None), points, part))
     return out, result
+
+
+def distinct_runs(params: train.TrainParams, keys: jax.Array) -> tuple[np.ndarray, np.ndarray]:
+    """The runs of a batch that differ in some parameter or PRNG key: (indices of the distinct
+    runs, in batch order; for every run, the position of its twin among them). A run's result
+    depends on nothing else, so a repeated run (e.g. the same seed and settings in two tables)
+    trains once."""
+    leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves((params, keys))]
+    seen: dict[bytes, int] = {}
+    first, of_run = [], []
+    for r in range(len(keys)):
+        run = b"".join(np.ascontiguousarray(x[r]).tobytes() for x in leaves)
+        if run not in seen:
+            seen[run] = len(first)
+            first.append(r)
+        of_run.append(seen[run])
+    return np.array(first), np.array(of_run)
 
 
 def _point_key(params: train.TrainParams, i: int, with_gamma: bool) -> bytes:
@@ -219,7 +240,8 @@ def run(mdp: str, experiments: list[str], overrides: list[str], results_dir: Pat
             cli.write_outputs(job.setup, results, call, outdir,
                               figures=bool(job.cfg.output.figures),
                               extra=dict(extra, config=OmegaConf.to_container(job.cfg, resolve=True),
-                                         trained_with={"runs": int(len(whole.env_steps)), "jobs": len(group)}))
+                                         trained_with={"runs": sum(len(t[2].env_steps) for t in trained),
+                                                       "distinct_runs": len(whole.env_steps), "jobs": len(group)}))
             cli._record(outdir, job.setup, "complete")
             mape = ", ".join(f"{np.mean(r.metrics['mape']):.2f}" for r in results)
             log.info(f"[aquajax] {job.experiment} {job.subdir or ''}: MAPE % (mean over seeds) {mape}; {outdir}")

@@ -2,6 +2,8 @@
 
 import json
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -35,7 +37,20 @@ def test_a_job_in_the_study_equals_the_job_alone(tmp_path, mdp):
             dp = json.loads(path.with_name("baselines.json").read_text())["baselines"]["dp"]
             assert dp["mape"] == pytest.approx(point.baselines["dp"].metrics["mape"], rel=1e-6)
         settings = json.loads(files[0].with_name("metrics.json").read_text())["settings"]
-        assert settings["trained_with"] == {"runs": 2 * (4 * 3 + 1), "jobs": 5}
+        # Fig. 6's runs repeat Table 4's dw10_dt7 L2 point (same settings and seeds): trained once.
+        assert settings["trained_with"] == {"runs": 2 * (4 * 3 + 1), "distinct_runs": 2 * 4 * 3, "jobs": 5}
+
+
+def test_distinct_runs_finds_the_repeats():
+    setup = config.resolve(config.compose(TINY + ["system=tank"]))
+    params, keys, _ = config.batch(setup)  # 2 seeds
+    other = params._replace(agent=params.agent._replace(alpha=params.agent.alpha + 0.1))
+    joined = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), params, other, params)
+    first, of_run = study.distinct_runs(joined, jnp.concatenate([keys, keys, keys]))
+    np.testing.assert_array_equal(first, [0, 1, 2, 3])
+    np.testing.assert_array_equal(of_run, [0, 1, 2, 3, 0, 1])
+    first, _ = study.distinct_runs(params, jnp.stack([keys[0], keys[0]]))
+    np.testing.assert_array_equal(first, [0])  # the same settings and key
 
 
 def test_bad_names_are_refused(capsys):
