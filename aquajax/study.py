@@ -10,8 +10,9 @@ its Hydra sweeper values, e.g. Table 4's dw x dt), exactly as ``aquajax-train
 (hyperparameters, rewards, and the discretisation: dw, dt and the weight grid's edges, on
 tables padded to the largest grid) train in one call: for the paper's study, all 240 tank
 runs of Tables 4-6 and Fig. 6 in one, the cage figure in another. A run repeated in several
-jobs (the same settings and seed: Table 4's dw10_dt7 L2 point is also a row of Tables 5 and 6
-and Fig. 6) trains once, so the tank call trains 210 distinct runs. A run's result is the one
+jobs (the same settings and seed, e.g. Table 4's dw10_dt7 L2 point, which is also Fig. 6 and
+a row of Table 5) trains once: the tank call trains 210 distinct runs under mdp=tracking, 220
+under literal and authors_code. A run's result is the one
 it would have alone (tested). The baselines that do not read the learner's grid or discount
 (oracle, MPC, fine DP, farm table, constant ration) are computed once per distinct system and
 reward; the table DP and table search once per distinct grid, system, reward and discount.
