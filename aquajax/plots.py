@@ -59,11 +59,15 @@ def policy_figure(result: PointResult) -> plt.Figure:
     n_max = int(result.episodes.max())
     window = max(1, n_max // 150)
     curves = np.full((len(result.episodes), n_max), np.nan)
+    # A trailing mean over `window` episodes barely moves within window / 10 of them: draw every
+    # such episode (and the last), not all 30000.
+    shown = np.unique(np.append(np.arange(0, n_max, max(1, window // 10)), n_max - 1))
     for i, row in enumerate(result.policy_changes):
         n = int(result.episodes[i])
         curves[i, :n] = _rolling_mean(row[:n].astype(float), window)
-        ax.plot(np.arange(1, n + 1), curves[i, :n], lw=0.5, alpha=0.4)
-    ax.plot(np.arange(1, n_max + 1), np.nanmean(curves, axis=0), "k", lw=1.5, label="mean over seeds")
+        mine = np.append(shown[shown < n - 1], n - 1)
+        ax.plot(mine + 1, curves[i, mine], lw=0.5, alpha=0.4)
+    ax.plot(shown + 1, np.nanmean(curves[:, shown], axis=0), "k", lw=1.5, label="mean over seeds")
     ax.set_yscale("symlog", linthresh=1.0)
     top = max(float(np.nanmax(curves)) if np.isfinite(curves).any() else 1.0, 1.0)
     ticks = [t for t in (0, 1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000) if t <= top * 1.5]
