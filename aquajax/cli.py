@@ -239,6 +239,7 @@ def _remove_bookkeeping_only(outdir: Path) -> None:
 
 def main() -> None:
     devices.use_all_cores()  # before JAX starts: train on every core
+    devices.use_compilation_cache()
     hydra.main(version_base="1.3", config_path=str(config.conf_dir()), config_name="config")(_app)()
 
 

@@ -7,14 +7,21 @@ JAX starts, for as many host devices as the machine has cores
 
 Override with ``AQUAJAX_HOST_DEVICES=N`` (e.g. 1 to use one core), or by setting the XLA flag
 in ``XLA_FLAGS`` yourself.
+
+``aquajax-train`` and ``aquajax-study`` also keep JAX's persistent compilation cache
+(:func:`use_compilation_cache`), so a rerun loads the compiled programs instead of compiling
+them again. ``aquajax-bench`` does not: it measures compilation.
 """
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 FLAG = "--xla_force_host_platform_device_count"
 ENV = "AQUAJAX_HOST_DEVICES"
+CACHE_ENV = "AQUAJAX_COMPILATION_CACHE"
+DEFAULT_CACHE = Path.home() / ".cache" / "aquajax" / "jax"
 
 
 def host_device_count() -> int:
@@ -32,3 +39,20 @@ def use_all_cores() -> None:
     flags = os.environ.get("XLA_FLAGS", "")
     if FLAG not in flags:
         os.environ["XLA_FLAGS"] = f"{flags} {FLAG}={host_device_count()}".strip()
+
+
+def use_compilation_cache() -> Path | None:
+    """Turn on JAX's persistent compilation cache before the first compilation; the directory it uses.
+
+    The directory is ``$AQUAJAX_COMPILATION_CACHE`` (``off``: no cache), else
+    ``$JAX_COMPILATION_CACHE_DIR`` if set, else ``~/.cache/aquajax/jax``. Programs that compile
+    in under a second are not kept (JAX's default). A cached program is the one a compilation
+    would give, so results do not change.
+    """
+    import jax
+
+    value = os.environ.get(CACHE_ENV) or os.environ.get("JAX_COMPILATION_CACHE_DIR") or str(DEFAULT_CACHE)
+    if value == "off":
+        return None
+    jax.config.update("jax_compilation_cache_dir", value)
+    return Path(value)

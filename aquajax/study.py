@@ -256,6 +256,7 @@ def run(mdp: str, experiments: list[str], overrides: list[str], results_dir: Pat
 
 def main(argv: list[str] | None = None) -> None:
     devices.use_all_cores()
+    devices.use_compilation_cache()
     parser = argparse.ArgumentParser(prog="aquajax-study", description=__doc__.splitlines()[0])
     parser.add_argument("mdp", nargs="+", help="MDP presets (conf/mdp/): tracking, literal, authors_code, tuned")
     parser.add_argument("--experiments", default=",".join(PAPER_STUDY),
