@@ -12,10 +12,10 @@ tables padded to the largest grid) train in one call: for the paper's study, all
 runs of Tables 4-6 and Fig. 6 in one, the cage figure in another. A run repeated in several
 jobs (the same settings and seed, e.g. Table 4's dw10_dt7 L2 point, which is also Fig. 6 and
 a row of Table 5) trains once: the tank call trains 210 distinct runs under mdp=tracking, 220
-under literal and authors_code. A run's result is the one
-it would have alone (tested). The baselines that do not read the learner's grid or discount
-(oracle, MPC, fine DP, farm table, constant ration) are computed once per distinct system and
-reward; the table DP and table search once per distinct grid, system, reward and discount.
+under literal and authors_code. A run's result is the one it would have alone (tested). The
+baselines that do not read the learner's grid or discount (oracle, MPC, fine DP, farm table,
+constant ration) are computed once per distinct system and reward; the table DP and table
+search once per distinct grid, system, reward and discount.
 
 Outputs are those of ``aquajax-train``, in the same places:
 ``<results>/<experiment>/<preset>/<date>_<time>[/<job>]/`` with ``latest`` pointing at the
