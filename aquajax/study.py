@@ -36,6 +36,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import matplotlib
 import numpy as np
 from omegaconf import OmegaConf
 
@@ -217,8 +218,6 @@ def shared_baselines(jobs: list[Job], trained: list) -> list[dict[str, suite.Res
 
 def run(mdp: str, experiments: list[str], overrides: list[str], results_dir: Path, progress: bool = True) -> None:
     """Train, evaluate and write every job of ``experiments`` under preset ``mdp``."""
-    from aquajax import cli
-
     stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
     jobs = []
     for experiment in experiments:
@@ -229,29 +228,49 @@ def run(mdp: str, experiments: list[str], overrides: list[str], results_dir: Pat
     for job in jobs:
         groups.setdefault(training_key(job.setup), []).append(job)
     extra = {"provenance": provenance.collect()}
-    for group in groups.values():
-        trained, whole = train_together(group, progress)
-        baselines = shared_baselines(group, trained)
-        for job, (params, points, part), found in zip(group, trained, baselines, strict=True):
-            results, _ = pipeline.results(job.setup, params, points, part, found)
-            outdir = results_dir / job.experiment / mdp / stamp / job.subdir
-            outdir.mkdir(parents=True, exist_ok=True)
-            call = pipeline.RunInfo(whole.seconds, whole.compile_seconds, int(whole.env_steps.sum()),
-                                    len(whole.env_steps))  # timing: of the whole call that trained the job
-            cli.write_outputs(job.setup, results, call, outdir,
-                              figures=bool(job.cfg.output.figures),
-                              extra=dict(extra, config=OmegaConf.to_container(job.cfg, resolve=True),
-                                         trained_with={"runs": sum(len(t[2].env_steps) for t in trained),
-                                                       "distinct_runs": len(whole.env_steps), "jobs": len(group)}))
-            cli._record(outdir, job.setup, "complete")
-            mape = ", ".join(f"{np.mean(r.metrics['mape']):.2f}" for r in results)
-            log.info(f"[aquajax] {job.experiment} {job.subdir or ''}: MAPE % (mean over seeds) {mape}; {outdir}")
+    matplotlib.use("Agg")  # files only, whatever the session's display
+    # A group's outputs are evaluated and written on a second thread while the next group trains
+    # (writing is mostly single-threaded Python; training runs on every device).
+    with ThreadPoolExecutor(max_workers=1) as writer:
+        written = []
+        for group in groups.values():
+            for future in written:  # a failed write stops the study before the next training
+                if future.done():
+                    future.result()
+            trained, whole = train_together(group, progress)
+            baselines = shared_baselines(group, trained)
+            written.append(writer.submit(_write_group, group, trained, whole, baselines,
+                                         results_dir, mdp, stamp, extra))
+        for future in written:
+            future.result()
     for experiment in experiments:
         link = results_dir / experiment / mdp / "latest"
         tmp = link.with_name(".latest.study")
         tmp.unlink(missing_ok=True)
         tmp.symlink_to(stamp)
         tmp.replace(link)
+
+
+def _write_group(group: list[Job], trained: list, whole: train.FitResult, baselines: list[dict],
+                 results_dir: Path, mdp: str, stamp: str, extra: dict) -> None:
+    """Evaluate and write the outputs of a group's jobs (trained together in ``whole``), each in
+    ``<results_dir>/<experiment>/<mdp>/<stamp>/<job's sweep subdirectory>``."""
+    from aquajax import cli
+
+    for job, (params, points, part), found in zip(group, trained, baselines, strict=True):
+        results, _ = pipeline.results(job.setup, params, points, part, found)
+        outdir = results_dir / job.experiment / mdp / stamp / job.subdir
+        outdir.mkdir(parents=True, exist_ok=True)
+        call = pipeline.RunInfo(whole.seconds, whole.compile_seconds, int(whole.env_steps.sum()),
+                                len(whole.env_steps))  # timing: of the whole call that trained the job
+        cli.write_outputs(job.setup, results, call, outdir,
+                          figures=bool(job.cfg.output.figures),
+                          extra=dict(extra, config=OmegaConf.to_container(job.cfg, resolve=True),
+                                     trained_with={"runs": sum(len(t[2].env_steps) for t in trained),
+                                                   "distinct_runs": len(whole.env_steps), "jobs": len(group)}))
+        cli._record(outdir, job.setup, "complete")
+        mape = ", ".join(f"{np.mean(r.metrics['mape']):.2f}" for r in results)
+        log.info(f"[aquajax] {job.experiment} {job.subdir or ''}: MAPE % (mean over seeds) {mape}; {outdir}")
 
 
 def main(argv: list[str] | None = None) -> None:
