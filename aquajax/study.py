@@ -228,7 +228,6 @@ def run(mdp: str, experiments: list[str], overrides: list[str], results_dir: Pat
     for job in jobs:
         groups.setdefault(training_key(job.setup), []).append(job)
     extra = {"provenance": provenance.collect()}
-    matplotlib.use("Agg")  # files only, whatever the session's display
     # A group's outputs are evaluated and written on a second thread while the next group trains
     # (writing is mostly single-threaded Python; training runs on every device).
     with ThreadPoolExecutor(max_workers=1) as writer:
@@ -276,6 +275,7 @@ def _write_group(group: list[Job], trained: list, whole: train.FitResult, baseli
 def main(argv: list[str] | None = None) -> None:
     devices.use_all_cores()
     devices.use_compilation_cache()
+    matplotlib.use("Agg")  # files only, whatever the session's display (figures are drawn on a second thread)
     parser = argparse.ArgumentParser(prog="aquajax-study", description=__doc__.splitlines()[0])
     parser.add_argument("mdp", nargs="+", help="MDP presets (conf/mdp/): tracking, literal, authors_code, tuned")
     parser.add_argument("--experiments", default=",".join(PAPER_STUDY),
