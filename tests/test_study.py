@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import config, pipeline, study
+from aquajax import cli, config, pipeline, study
 
 TINY = ["train.episodes=30", "train.chunk=15", "train.seeds=2", "reference.last_day=57", "output.figures=false"]
 
@@ -39,6 +39,22 @@ def test_a_job_in_the_study_equals_the_job_alone(tmp_path, mdp):
         settings = json.loads(files[0].with_name("metrics.json").read_text())["settings"]
         # Fig. 6's runs repeat Table 4's dw10_dt7 L2 point (same settings and seeds): trained once.
         assert settings["trained_with"] == {"runs": 2 * (4 * 3 + 1), "distinct_runs": 2 * 4 * 3, "jobs": 5}
+
+
+def test_a_cage_and_a_tank_group_both_write_their_outputs(tmp_path, monkeypatch):
+    """Two training groups: the first one's outputs are written while the second trains; a failed
+    write surfaces as the study's error."""
+    overrides = TINY + ["baselines=[]", "train.seeds=1"]
+    study.run("tracking", ["paper_fig6_tank", "paper_fig5_cage"], overrides, tmp_path, progress=False)
+    for experiment in ("paper_fig6_tank", "paper_fig5_cage"):
+        assert (tmp_path / experiment / "tracking" / "latest" / "metrics.json").is_file()
+
+    def fail(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(cli, "write_outputs", fail)
+    with pytest.raises(OSError, match="disk full"):
+        study.run("tracking", ["paper_fig6_tank", "paper_fig5_cage"], overrides, tmp_path / "again", progress=False)
 
 
 def test_distinct_runs_finds_the_repeats():
