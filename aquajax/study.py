@@ -120,7 +120,7 @@ def distinct_runs(params: train.TrainParams, keys: jax.Array) -> tuple[np.ndarra
     seen: dict[bytes, int] = {}
     first, of_run = [], []
     for r in range(len(keys)):
-        run = b"".join(np.ascontiguousarray(x[r]).tobytes() for x in leaves)
+        run = _row_bytes(leaves, r)
         if run not in seen:
             seen[run] = len(first)
             first.append(r)
@@ -128,11 +128,13 @@ def distinct_runs(params: train.TrainParams, keys: jax.Array) -> tuple[np.ndarra
     return np.array(first), np.array(of_run)
 
 
+def _row_bytes(leaves: list, i: int) -> bytes:
+    """Entry ``i`` of every leaf (arrays with a leading run or point axis), as one byte string."""
+    return b"".join(np.ascontiguousarray(np.asarray(x)[i]).tobytes() for x in leaves)
+
+
 def _point_key(params: train.TrainParams, i: int, with_gamma: bool) -> bytes:
-    leaves = [np.asarray(x)[i] for x in jax.tree_util.tree_leaves(params.env)]
-    if with_gamma:
-        leaves.append(np.asarray(params.agent.gamma)[i])
-    return b"".join(np.ascontiguousarray(x).tobytes() for x in leaves)
+    return _row_bytes(jax.tree_util.tree_leaves((params.env, params.agent.gamma if with_gamma else None)), i)
 
 
 def shared_baselines(jobs: list[Job], trained: list) -> list[dict[str, suite.Result]]:
@@ -256,17 +258,17 @@ def _write_group(group: list[Job], trained: list, whole: train.FitResult, baseli
     ``<results_dir>/<experiment>/<mdp>/<stamp>/<job's sweep subdirectory>``."""
     from aquajax import cli
 
+    # Timing: of the whole call that trained the group.
+    call = pipeline.RunInfo(whole.seconds, whole.compile_seconds, int(whole.env_steps.sum()), len(whole.env_steps))
+    trained_with = {"runs": sum(len(part.env_steps) for _, _, part in trained),
+                    "distinct_runs": len(whole.env_steps), "jobs": len(group)}
     for job, (params, points, part), found in zip(group, trained, baselines, strict=True):
         results, _ = pipeline.results(job.setup, params, points, part, found)
         outdir = results_dir / job.experiment / mdp / stamp / job.subdir
         outdir.mkdir(parents=True, exist_ok=True)
-        call = pipeline.RunInfo(whole.seconds, whole.compile_seconds, int(whole.env_steps.sum()),
-                                len(whole.env_steps))  # timing: of the whole call that trained the job
-        cli.write_outputs(job.setup, results, call, outdir,
-                          figures=bool(job.cfg.output.figures),
+        cli.write_outputs(job.setup, results, call, outdir, figures=bool(job.cfg.output.figures),
                           extra=dict(extra, config=OmegaConf.to_container(job.cfg, resolve=True),
-                                     trained_with={"runs": sum(len(t[2].env_steps) for t in trained),
-                                                   "distinct_runs": len(whole.env_steps), "jobs": len(group)}))
+                                     trained_with=trained_with))
         cli._record(outdir, job.setup, "complete")
         mape = ", ".join(f"{np.mean(r.metrics['mape']):.2f}" for r in results)
         log.info(f"[aquajax] {job.experiment} {job.subdir or ''}: MAPE % (mean over seeds) {mape}; {outdir}")
