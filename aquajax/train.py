@@ -16,15 +16,17 @@ host callbacks in the hot loop; :func:`fit` splits the runs of a chunk over
 all local devices (both cores of a CPU, see ``aquajax.devices``).
 
 The tables of all runs live in one (S, R, A) array (:mod:`aquajax.table`). With
-one env per run a step reads two rows of each run's table, each reduced in one
-pass: the next state's row before the write (its max for the bootstrap, its
-argmax the next greedy action) and the written row after the write (its argmax,
-the next greedy action if the run stays in its state, and the stopping rule's).
-The step carries only the greedy action, never a row: XLA fuses the step's
-per-run arithmetic into each (R, A) select that patches a carried row, once per
-action (in a trace of 1024 tank runs, 50-110 us per such select in a 450 us
-step). The stopping rule's count of changed greedy actions is kept step by step
-(:func:`stop_memory`).
+one env per run the state also holds each run's greedy table (S, R), the greedy
+action of every state, kept exact by rescanning the one row a step writes, after
+the write. So a step reads one whole row of each run's table: the bootstrap's
+max is the next state's entry at its greedy action, and the next greedy action
+is the table's (or the rescan's, if the run stays in its state). (Measured
+pinned to one core, 512 tank runs: 7.3e6 env-steps/s against 5.5e6 with the
+next state's row read and reduced as well.) The step carries only the greedy
+action, never a row: XLA fuses the step's per-run arithmetic into each (R, A)
+select that patches a carried row, once per action (in a trace of 1024 tank
+runs, 50-110 us per such select in a 450 us step). The stopping rule's count of
+changed greedy actions is kept step by step (:func:`stop_memory`).
 
 **Grids per run**: ``TrainParams.grid`` gives each run its own (dw, dt, w_min,
 bins) on a table padded to ``static.n_states`` rows, so that runs of different
@@ -81,6 +83,13 @@ EPISODE_ENDS = ("fixed", "last_bins")
 #   table: the greedy action of every state (Algorithm 1 read literally)
 #   plan : the greedy feeding plan, i.e. the actions of a greedy rollout over the culture period
 STOP_ON = ("table", "plan")
+# From this many actions on, a step reads the rescanned row's greedy action back from the greedy
+# table it has just written, instead of using the rescan's result directly: XLA:CPU fuses the
+# rescan (an unrolled chain over the row) into each of its three consumers, and the scatter
+# materialises it once. Measured pinned to one core (2048 cage or 512 tank runs, one env each):
+# 49 tank actions 1.0e7 against 7.3e6 env-steps/s, 11 cage actions 1.32e7 against 1.24e7,
+# 6 cage actions 1.47e7 against 1.58e7-1.62e7.
+READ_BACK_FROM = 8
 
 
 class TrainStatic(NamedTuple):
@@ -122,6 +131,7 @@ class TrainState(NamedTuple):
     """Training state of a batch of R runs, carried between chunks."""
 
     q: Array  # (S, R, A), the tables (aquajax.table layout)
+    greedy: Array  # (S, R), int32, the greedy action of every state (one env per run), else shape (0, R)
     policy: Array  # int32, what the stopping rule remembers (see stop_memory)
     unchanged: Array  # (R,), int32, consecutive episodes without a policy change
     episode: Array  # (R,), int32, episodes trained
@@ -139,6 +149,7 @@ class _StepCarry(NamedTuple):
     t: Array  # (), int32, step of the episode
     s: Array  # (E, R), int32, each env's state
     q: Array  # (S * R * A,), the flat tables
+    greedy_table: Array  # (S * R,), TrainState.greedy, flat (one env per run), else shape (0,)
     w: Array  # (E, R), g
     active: Array  # (E, R), bool, env still inside its episode
     greedy: Array  # (E, R), int32, the greedy action of each env's state
@@ -289,8 +300,9 @@ def make_train(static: TrainStatic):
         n_runs = q.shape[1]
         policy = (jnp.zeros((n_states, n_runs), jnp.int32) if memory_kind == "incremental"
                   else remembered(q, params))
+        greedy = table.greedy(q) if n_envs == 1 else jnp.zeros((0, n_runs), jnp.int32)
         zeros = jnp.zeros((n_runs,), jnp.int32)
-        return TrainState(q=q, policy=policy, unchanged=zeros, episode=zeros,
+        return TrainState(q=q, greedy=greedy, policy=policy, unchanged=zeros, episode=zeros,
                           stopped=jnp.zeros((n_runs,), bool), key=keys)
 
     def done(w: Array, t: Array, grid) -> tuple[Array, Array]:
@@ -325,15 +337,25 @@ def make_train(static: TrainStatic):
             _, nxt, r, _, _ = env_step(env_state, action, env.window(series, t, time_axis=0))
             terminal, over = done(nxt.w, t + 1, grid)
             s_next = discretise.state_index(nxt.w, t + 1, grid)
-            greedy_next, best_next = qlearning.row_argmax_max(table.rows(c.q, s_next, n_actions))
+            if n_envs == 1:  # the greedy table holds the next state's argmax: read its value only
+                greedy_next = table.gather(c.greedy_table, s_next)
+                best_next = c.q.at[table.entry(s_next, greedy_next, n_actions, n_runs)].get(mode="promise_in_bounds")
+            else:
+                greedy_next, best_next = qlearning.row_argmax_max(table.rows(c.q, s_next, n_actions))
             target = r + jnp.where(terminal, 0.0, a.gamma) * best_next
             index = table.entry(s, action, n_actions, n_runs)
             q_sa = c.q.at[index].get(mode="promise_in_bounds")
             learn = c.active & learning
-            greedy, counts, memory, changes = c.greedy, c.counts, c.memory, c.changes
-            if n_envs == 1:  # one write per run: set the entry, then read the greedy action of its row
+            greedy_table, greedy, counts, memory, changes = c.greedy_table, c.greedy, c.counts, c.memory, c.changes
+            if n_envs == 1:  # one write per run: set the entry, then rescan its row for the greedy table
                 q = table.set_entries(c.q, index[0], jnp.where(learn, q_sa + a.alpha * (target - q_sa), q_sa)[0])
-                greedy_after = qlearning.row_argmax(table.rows(q, s, n_actions))
+                if n_actions >= READ_BACK_FROM:
+                    rescan = qlearning.row_argmax(table.rows(q, s[0], n_actions))
+                    greedy_table = table.scatter(greedy_table, s[0], rescan)
+                    greedy_after = table.gather(greedy_table, s)
+                else:
+                    greedy_after = qlearning.row_argmax(table.rows(q, s, n_actions))
+                    greedy_table = table.scatter(greedy_table, s[0], greedy_after[0])
                 greedy = jnp.where(s_next == s, greedy_after, greedy_next)
                 if memory_kind == "incremental":
                     memory, changed = _track_greedy(c.memory, s[0], greedy_now[0], greedy_after[0],
@@ -342,19 +364,22 @@ def make_train(static: TrainStatic):
             else:  # several writes per run: average them, then read the next states' rows again
                 q, counts = table.scatter_mean(c.q, c.counts, index, a.alpha * (target - q_sa), learn)
                 greedy = qlearning.row_argmax(table.rows(q, s_next, n_actions))
-            return _StepCarry(t=t + 1, s=s_next, q=q, w=jnp.where(c.active, nxt.w, c.w), active=c.active & ~over,
+            return _StepCarry(t=t + 1, s=s_next, q=q, greedy_table=greedy_table,
+                              w=jnp.where(c.active, nxt.w, c.w), active=c.active & ~over,
                               greedy=greedy, counts=counts, memory=memory, changes=changes,
                               steps=c.steps + jnp.sum(learn, axis=0, dtype=jnp.int32))
 
         def any_active(c: _StepCarry) -> Array:
             return (c.t < static.max_steps) & jnp.any(c.active)
 
-        q_flat = state.q.reshape(-1)
+        q_flat, greedy_table = state.q.reshape(-1), state.greedy.reshape(-1)
         zeros = jnp.zeros((n_runs,), jnp.int32)
         s0 = discretise.state_index(w0, jnp.int32(0), grid)
         start = _StepCarry(
-            t=jnp.zeros((), jnp.int32), s=s0, q=q_flat, w=w0, active=jnp.ones((n_envs, n_runs), bool),
-            greedy=qlearning.row_argmax(table.rows(q_flat, s0, n_actions)),
+            t=jnp.zeros((), jnp.int32), s=s0, q=q_flat, greedy_table=greedy_table, w=w0,
+            active=jnp.ones((n_envs, n_runs), bool),
+            greedy=(table.gather(greedy_table, s0) if n_envs == 1
+                    else qlearning.row_argmax(table.rows(q_flat, s0, n_actions))),
             counts=jnp.zeros_like(q_flat) if n_envs > 1 else jnp.zeros((0,), jnp.float32),
             memory=state.policy.reshape(-1) if memory_kind == "incremental" else jnp.zeros((0,), jnp.int32),
             changes=zeros, steps=zeros,
@@ -368,7 +393,8 @@ def make_train(static: TrainStatic):
             policy = remembered(q, params)
             changes = jnp.sum(policy != state.policy, axis=0).astype(jnp.int32)
         unchanged, episode_count, stopped = stopping_rule(state, changes, a.stop_patience, static.episodes)
-        new_state = TrainState(q=q, policy=jnp.where(learning, policy, state.policy), unchanged=unchanged,
+        new_state = TrainState(q=q, greedy=end.greedy_table.reshape(state.greedy.shape),
+                               policy=jnp.where(learning, policy, state.policy), unchanged=unchanged,
                                episode=episode_count, stopped=stopped, key=state.key)
         log = EpisodeLog(policy_changes=jnp.where(learning, changes, -1), final_weight=jnp.mean(end.w, axis=0),
                          env_steps=end.steps)
@@ -470,7 +496,7 @@ def pad_runs(tree, n: int):
 
 def _state_axis(name: str) -> int:
     """The run axis of a TrainState field."""
-    return {"q": 1, "policy": 1}.get(name, 0)
+    return {"q": 1, "greedy": 1, "policy": 1}.get(name, 0)
 
 
 def select_runs(state: TrainState, rows: slice) -> TrainState:

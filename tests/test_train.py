@@ -89,6 +89,18 @@ def test_one_run_one_env_equals_plain_loop(kwargs):
         assert oracle.episodes < static.episodes  # the stopping rule fired, identically
 
 
+@pytest.mark.parametrize("system", ["cage", "tank"])
+def test_greedy_table_stays_the_tables_argmax(system):
+    """One env per run: the greedy table a step keeps (rescanning only the row it writes) is,
+    after training, the greedy action of every state of every run's table."""
+    static, params = _setup(system=system, episodes=30)
+    _, _, fn = train.make_train(static)
+    state, _ = jax.jit(fn)(jax.random.split(jax.random.PRNGKey(3), 4), _batch(params, 4))
+    chex.assert_shape(state.greedy, (static.grid.n_states, 4))
+    np.testing.assert_array_equal(state.greedy, np.argmax(np.asarray(state.q), axis=-1))
+    assert np.ptp(np.asarray(state.greedy)) > 0  # training moved greedy actions off their start
+
+
 def test_batched_shapes_and_determinism():
     static, params = _setup(n_envs=3, episodes=20)
     S, A = static.grid.n_states, static.env.n_actions
@@ -101,6 +113,7 @@ def test_batched_shapes_and_determinism():
     q = train.tables(state)
     chex.assert_shape(q, (dims.R, S, A))
     chex.assert_shape(state.policy, dims["SR"])
+    chex.assert_shape(state.greedy, (0, dims.R))  # several envs per run: no greedy table
     chex.assert_shape([state.episode, state.stopped, state.unchanged], dims["R"])
     chex.assert_shape([log.policy_changes, log.final_weight], dims["NR"])
     again, _ = jax.jit(fn)(keys, batched)
