@@ -49,6 +49,10 @@ C_EPISODES = {"cage": 150_000, "tank": 80_000}
 QUICK_EPISODES = {"python": 3, "c": 20}
 C_SOURCE = Path(__file__).resolve().parent.parent / "benchmarks" / "loop.c"
 C_FLAGS = (("-O3", "-march=native"), ("-O3",))
+# The trainer's timed chunks run for at least this long (seconds, after compilation and a warm-up
+# chunk), and the pinned workers of a case start them together, so that their summed speed is
+# that of the cores working at once and small batches are not timed on a few milliseconds.
+MIN_TIMED_S = 1.5
 
 
 def chunk_episodes(runs: int, envs: int) -> int:
@@ -125,9 +129,12 @@ def _available_mb() -> float | None:
         return None
 
 
-def trainer_rate(system: str, runs: int, envs: int) -> dict:
+def trainer_rate(system: str, runs: int, envs: int, ready=None) -> dict:
     """The jitted trainer's steady env-steps/s on ``runs`` x ``envs`` in this process, its runs cut
-    into parts over the local devices as :func:`aquajax.train.fit` does; with compile_s and parts."""
+    into parts over the local devices as :func:`aquajax.train.fit` does; with compile_s and parts.
+
+    Chunks are timed for at least :data:`MIN_TIMED_S` after a warm-up chunk; ``ready()``, if
+    given, is called between the two (it returns when the timing may start)."""
     import jax
     import numpy as np
 
@@ -154,9 +161,12 @@ def trainer_rate(system: str, runs: int, envs: int) -> dict:
         return out
 
     parts = chunk_all(parts)  # warm-up
-    repeats, t0 = 2, time.perf_counter()
-    for _ in range(repeats):
+    if ready is not None:
+        ready()
+    repeats, t0 = 0, time.perf_counter()
+    while repeats < 2 or time.perf_counter() - t0 < MIN_TIMED_S:
         parts = chunk_all(parts)
+        repeats += 1
     seconds = time.perf_counter() - t0
     steps = repeats * chunk * static.max_steps * runs * envs  # the padding's steps are not counted
     return {"env_steps_per_s": steps / seconds, "compile_s": compile_s, "parts": len(devices),
@@ -168,9 +178,18 @@ def _pinned_rates(system: str, runs: int, envs: int, n_workers: int) -> list[dic
     core, each pinned to its core (:mod:`aquajax.workers`, as ``aquajax-study`` trains)."""
     from aquajax import workers
 
-    procs = workers.start_pinned([f"from aquajax import bench; import json; "
-                                  f"print(json.dumps(bench.trainer_rate({system!r}, {len(share)}, {envs})))"
-                                  for share in workers.shares(runs, n_workers)], stdout=subprocess.PIPE, text=True)
+    ready = "lambda: (print('ready', flush=True), sys.stdin.readline())"  # then wait for the parent's go
+    procs = workers.start_pinned([f"from aquajax import bench; import json, sys; "
+                                  f"print(json.dumps(bench.trainer_rate({system!r}, {len(share)}, {envs}, {ready})))"
+                                  for share in workers.shares(runs, n_workers)],
+                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    for proc in procs:  # every worker compiled and warmed up (or exited: its error follows below)
+        while proc.stdout.readline() not in ("ready\n", ""):
+            pass
+    for proc in procs:
+        if proc.poll() is None:
+            proc.stdin.write("go\n")
+            proc.stdin.flush()
     outputs = [proc.communicate()[0] for proc in procs]
     for proc in procs:
         if proc.returncode != 0:

@@ -332,7 +332,7 @@ def make_train(static: TrainStatic):
             """One decision of every env: act, step the system, update the table."""
             t, s = c.t, c.s
             greedy_now = c.greedy
-            action = qlearning.explore_or(greedy_now, draws[t], p_greedy, n_actions)
+            action = _computed_once(qlearning.explore_or(greedy_now, draws[t], p_greedy, n_actions))
             env_state = env.EnvState(w=c.w, t=jnp.int32(env.WINDOW_STEP), feed=jnp.zeros_like(c.w))
             _, nxt, r, _, _ = env_step(env_state, action, env.window(series, t, time_axis=0))
             terminal, over = done(nxt.w, t + 1, grid)
@@ -429,9 +429,10 @@ def _computed_once(x: Array) -> Array:
     or a gather of rows; an ``optimization_barrier`` does not stop it (the CPU compiler removes
     it first). A scatter is a kernel of its own, so its output is a buffer: copying ``x`` into
     a fresh array by one stops the recomputation. Measured pinned to one core, 32 cage runs of
-    64 envs: 1.43e7-1.58e7 env-steps/s against 1.36e7-1.38e7 (and 1.25e7-1.34e7 with the next
-    weight copied before the state index is computed from it); one env per run: the same within
-    the noise.
+    64 envs: the next weight, reward and state copied, 1.43e7-1.58e7 env-steps/s against
+    1.36e7-1.38e7 (and 1.25e7-1.34e7 with the next weight copied before the state index is
+    computed from it); the action copied as well, 1.81e7-1.82e7 against 1.43e7-1.45e7. One env
+    per run: the same within the noise.
     """
     flat = x.reshape(-1)
     copy = jnp.zeros_like(flat).at[jnp.arange(flat.size)].set(flat, mode="promise_in_bounds", unique_indices=True)
@@ -670,8 +671,10 @@ def fit(
 # Most runs one jitted chunk call trains: a larger batch is cut into parts of at most this many
 # runs, dispatched one after the other on each device. Measured with aquajax-bench on 2 devices
 # (cage_16384x1): 2.6e7-2.9e7 env-steps/s in parts of 2048 runs against 1.5e7-2.3e7 in one part
-# per device, whose tables' rows for one state no longer fit the caches together.
-PART_RUNS = 2048
+# per device, whose tables' rows for one state no longer fit the caches together; pinned to one
+# core, 4096 cage runs (one env each): 1.82e7-1.87e7 in parts of 512 or 1024 runs, 1.6e7-1.66e7
+# in parts of 2048 (1024 tank runs: 9.7e6-1.0e7 in parts of 256, 512 or 1024).
+PART_RUNS = 1024
 
 
 def part_devices(n_runs: int, devices: list) -> list:
