@@ -350,13 +350,9 @@ def make_train(static: TrainStatic):
             greedy_table, greedy, counts, memory, changes = c.greedy_table, c.greedy, c.counts, c.memory, c.changes
             if n_envs == 1:  # one write per run: set the entry, then rescan its row for the greedy table
                 q = table.set_entries(c.q, index[0], jnp.where(learn, q_sa + a.alpha * (target - q_sa), q_sa)[0])
-                if n_actions >= READ_BACK_FROM:
-                    rescan = qlearning.row_argmax(table.rows(q, s[0], n_actions))
-                    greedy_table = table.scatter(greedy_table, s[0], rescan)
-                    greedy_after = table.gather(greedy_table, s)
-                else:
-                    greedy_after = qlearning.row_argmax(table.rows(q, s, n_actions))
-                    greedy_table = table.scatter(greedy_table, s[0], greedy_after[0])
+                rescan = qlearning.row_argmax(table.rows(q, s[0], n_actions))
+                greedy_table = table.scatter(greedy_table, s[0], rescan)
+                greedy_after = table.gather(greedy_table, s) if n_actions >= READ_BACK_FROM else rescan[None]
                 greedy = jnp.where(s_next == s, greedy_after, greedy_next)
                 if memory_kind == "incremental":
                     memory, changed = _track_greedy(c.memory, s[0], greedy_now[0], greedy_after[0],
