@@ -514,8 +514,8 @@ def _state_axis(name: str) -> int:
     return {"q": 1, "greedy": 1, "policy": 1}.get(name, 0)
 
 
-def select_runs(state: TrainState, rows: slice) -> TrainState:
-    """Runs ``rows`` of a batch's state."""
+def select_runs(state: TrainState, rows) -> TrainState:
+    """Runs ``rows`` (a slice or an index array) of a batch's state."""
     return TrainState(**{k: v[(slice(None),) * _state_axis(k) + (rows,)] for k, v in state._asdict().items()})
 
 

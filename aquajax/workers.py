@@ -177,22 +177,11 @@ def read_tree(path: Path):
 
 def _join(parts: list[train.FitResult], runs: list[np.ndarray], n_runs: int, seconds: float) -> train.FitResult:
     """One FitResult of the whole batch from the workers' (``runs[i]``: the batch rows of part i)."""
-    def field(name: str) -> np.ndarray:
-        axis = train._state_axis(name)
-        first = getattr(parts[0].state, name)
-        shape = list(first.shape)
-        shape[axis] = n_runs
-        out = np.empty(shape, first.dtype)
-        for part, rows in zip(parts, runs, strict=True):
-            np.moveaxis(out, axis, 0)[rows] = np.moveaxis(getattr(part.state, name), axis, 0)
-        return out
-
-    state = train.TrainState(**{k: jax.numpy.asarray(field(k)) for k in train.TrainState._fields})
+    back = np.argsort(np.concatenate(runs))  # for each batch row, its row in the parts joined
+    state = train.select_runs(train.join_runs([p.state for p in parts]), back)
     episodes = max(p.policy_changes.shape[1] for p in parts)
-    changes = np.full((n_runs, episodes), -1, np.int32)
-    steps = np.zeros(n_runs, np.int64)
-    for part, rows in zip(parts, runs, strict=True):
-        changes[rows, : part.policy_changes.shape[1]] = part.policy_changes
-        steps[rows] = part.env_steps
+    changes = np.concatenate([np.pad(p.policy_changes, ((0, 0), (0, episodes - p.policy_changes.shape[1])),
+                                     constant_values=-1) for p in parts])[back]
+    steps = np.concatenate([p.env_steps for p in parts])[back]
     return train.FitResult(state=state, policy_changes=changes, seconds=seconds,
                            compile_seconds=max(p.compile_seconds for p in parts), env_steps=steps)
