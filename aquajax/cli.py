@@ -108,11 +108,9 @@ def train_from_config(cfg: DictConfig, outdir: Path, stop: _StopRequest | None =
                                  after_training=stop.training_done if stop else None)
     extra = {"provenance": provenance.collect(), "config": OmegaConf.to_container(cfg, resolve=True)}
     index = write_outputs(setup, results, info, outdir, figures=bool(cfg.output.figures), extra=extra)
-    for row in index:
-        log.info(f"[aquajax] {row['dir']}: MAPE {row['mape_mean']:.2f} % (mean over {setup.seeds} seeds), "
-                 f"episodes {row['episodes_mean']:.0f}  {row['point'] or ''}")
+    for line in summary_lines(index, setup.seeds):
+        log.info(line)
     if len(index) == 1:
-        log.info(f"[aquajax] {index[0]['versus_paper']}")
         if results[0].baselines:
             log.info(comparison_table(results[0]))
     _record(outdir, setup, "complete")
@@ -120,6 +118,20 @@ def train_from_config(cfg: DictConfig, outdir: Path, stop: _StopRequest | None =
     log.info(f"[aquajax] trained {info.runs} runs, {info.env_steps:.3g} env steps in {info.seconds:.1f} s; "
              f"outputs in {outdir}")
     return index
+
+
+def summary_lines(index: list[dict], seeds: int) -> list[str]:
+    """The console summary of a run's points (``write_outputs``'s index): each point's mean MAPE,
+    labelled by its subdirectory when there are several, and, for a run of the matching paper
+    experiment only, the paper's row beside it."""
+    lines = []
+    for row in index:
+        where = "" if row["dir"] == "." else f"{row['dir']}: "
+        lines.append(f"[aquajax] {where}MAPE {row['mape_mean']:.2f} % (mean over {seeds} seeds), "
+                     f"episodes {row['episodes_mean']:.0f}{'  ' + str(row['point']) if row['point'] else ''}")
+    if len(index) == 1 and index[0].get("versus_paper"):
+        lines.append(f"[aquajax] {index[0]['versus_paper']}")
+    return lines
 
 
 def _record(outdir: Path, setup: config.Setup, status: str) -> None:

@@ -11,9 +11,22 @@ from aquajax.baselines.suite import LABELS as BASELINE_LABELS
 from aquajax.pipeline import PointResult
 
 
+def mape_summary(result: PointResult) -> str:
+    """The MAPE as the console gives it: the mean (+- std) over the seeds."""
+    mape = np.asarray(result.metrics["mape"], float)
+    if len(mape) == 1:
+        return f"MAPE {mape[0]:.2f} %"
+    return f"MAPE {np.mean(mape):.2f} +- {np.std(mape):.2f} % (mean over {len(mape)} seeds)"
+
+
 def growth_figure(result: PointResult, days: np.ndarray, seed: int, title: str = "") -> plt.Figure:
-    """Reference vs achieved weight (best seed, with the range over seeds), feeding and temperature."""
+    """Reference vs achieved weight (best seed, with the range over seeds), feeding and temperature.
+
+    The title gives the mean MAPE over the seeds, as the console does (after ``title``, if given);
+    the drawn seed's own MAPE is in its legend entry.
+    """
     r = result.rollout
+    mape = np.asarray(result.metrics["mape"], float)
     fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True,
                              gridspec_kw={"height_ratios": [3, 1.3, 1.3]})
     ax = axes[0]
@@ -21,7 +34,7 @@ def growth_figure(result: PointResult, days: np.ndarray, seed: int, title: str =
     if len(r.w) > 1:
         ax.fill_between(days, r.w.min(0), r.w.max(0), color="C0", alpha=0.2,
                         label=f"range over {len(r.w)} seeds")
-    ax.plot(days, r.w[seed], "C0", lw=1.5, label=f"greedy policy (seed {seed})")
+    ax.plot(days, r.w[seed], "C0", lw=1.5, label=f"greedy policy (seed {seed}, MAPE {mape[seed]:.2f} %)")
     for k, (name, b) in enumerate(result.baselines.items()):
         style = dict(lw=1.0, alpha=0.8, color=f"C{(k + 2) % 10}")
         ax.plot(days, b.rollout.w, **style, label=BASELINE_LABELS[name])
@@ -32,8 +45,7 @@ def growth_figure(result: PointResult, days: np.ndarray, seed: int, title: str =
     top = max(float(np.max(r.w_ref[seed])), float(np.max(r.w))) * 1.15
     ax.set_ylim(0, top)  # a baseline that outgrows the reference (e.g. farm table) is cut at the top
     ax.legend(loc="upper left", fontsize=7)
-    mape = result.metrics["mape"][seed]
-    ax.set_title(title or f"growth tracking, MAPE {mape:.2f} %")
+    ax.set_title(f"{title or 'growth tracking'}, {mape_summary(result)}", fontsize=10)
     axes[1].step(days[:-1], r.f[seed], where="post", color="C0")
     axes[1].set_ylabel("feeding level f")
     axes[1].set_ylim(0, 1.05)

@@ -1,16 +1,23 @@
-"""``aquajax-report``: the paper's tables beside ours, and its conclusions checked.
+"""``aquajax-report``: a table of runs, with the paper's values and conclusions beside a paper table.
 
-    aquajax-report results/paper_table5/tracking        # writes report.md and report.csv there
+    aquajax-report results/paper_table5/tracking/latest   # a paper table: writes report.md and report.csv there
+    aquajax-report multirun/2026-12-17/10-00-00           # any sweep or grid: one row per run
 
 Reads every ``metrics.json`` below the given directory (the jobs of a sweep and
-the points of a grid), groups them by the configuration keys of the paper's
-table (Table 4: dw, dt, reward; Table 5: alpha, gamma; Table 6: t_eps), and
-writes one row per configuration: our mean +- std over seeds for the training
-episodes, MAPE, MAE, RMSE, total food, final weight and FCR, with the paper's
-single-run value beside each. Below the table, each conclusion the paper draws
-from it is marked holds / does not hold, with the numbers that decide it.
+the points of a grid) and writes one row per run: our mean +- std over seeds
+for the training episodes, MAPE, MAE, RMSE, total food, final weight and FCR,
+and the baselines' MAPE beside it where they ran.
 
-The paper's values are copied from its Tables 4-6 (Chahid et al. 2021).
+When the runs are one of the paper's tables (``+experiment=paper_table4``, 5
+or 6; or ``--table``), the rows are keyed by that table's settings (Table 4:
+dw, dt, reward; Table 5: alpha, gamma; Table 6: t_eps), the paper's single-run
+value stands beside each of ours, and each conclusion the paper draws from the
+table is marked holds / does not hold / not resolved (within two standard
+errors) / not testable (the runs lack the rows it compares, or are not of the
+paper's system), with the numbers that decide it. Any other directory gets the
+same table keyed by the settings that differ between its runs.
+
+The paper's values are copied from its Tables 4-6 (Chahid et al. 2021), all tank experiments.
 """
 
 from __future__ import annotations
@@ -71,11 +78,15 @@ PAPER = {
 }
 
 
+PAPER_SYSTEM = "tank"  # the system of every paper table
+
+
 class Row(NamedTuple):
     key: tuple  # values of the table's keys
     ours: dict  # column -> {"mean", "std", "per_seed"}
     paper: dict | None  # column -> value, or None when the paper has no such row
     baselines: dict = {}  # baseline name -> {metric: value} (baselines.json), empty when none ran
+    system: str = PAPER_SYSTEM  # the runs' system (cage, tank)
 
 
 def _key_of(settings: dict, name: str):
@@ -128,7 +139,9 @@ def build_rows(table: str, found: list[tuple[dict, dict]]) -> list[Row]:
                 f"(e.g. results/<experiment>/<mdp>/latest) or remove the stale run"
             )
         where[key] = metrics.get("path")
-        rows.append(Row(key, {c: metrics[c] for c in COLUMNS}, paper.get(key), metrics.get("baselines", {})))
+        system = settings.get("system", PAPER_SYSTEM)
+        theirs = paper.get(key) if system == PAPER_SYSTEM else None  # a cage run has no paper row
+        rows.append(Row(key, {c: metrics[c] for c in COLUMNS}, theirs, metrics.get("baselines", {}), system))
     order = list(paper)
     rows.sort(key=lambda r: order.index(r.key) if r.key in order else len(order))
     return rows
@@ -151,7 +164,7 @@ def _mean(rows: list[Row], column: str, where: Callable[[tuple], bool]) -> tuple
     return mean, math.sqrt(var / n), n
 
 
-HOLDS, FAILS, UNRESOLVED = "holds", "does not hold", "not resolved"
+HOLDS, FAILS, UNRESOLVED, UNTESTABLE = "holds", "does not hold", "not resolved", "not testable"
 
 
 class Conclusion(NamedTuple):
@@ -163,10 +176,14 @@ def _less(rows, column, a, b, label_a, label_b):
     """Verdict on "mean ``column`` over rows matching ``a`` < over rows matching ``b``".
 
     Differences within two standard errors of the difference (over seeds) are
-    "not resolved" rather than a verdict either way.
+    "not resolved" rather than a verdict either way; without runs on either side the claim is
+    "not testable".
     """
-    ma, sa, _ = _mean(rows, column, a)
-    mb, sb, _ = _mean(rows, column, b)
+    ma, sa, na = _mean(rows, column, a)
+    mb, sb, nb = _mean(rows, column, b)
+    missing = [label for label, n in ((label_a, na), (label_b, nb)) if n == 0]
+    if missing:
+        return UNTESTABLE, f"No runs of {' or '.join(missing)} to compare"
     if not abs(ma - mb) > 2 * math.hypot(sa, sb):
         verdict = UNRESOLVED
     else:
@@ -175,8 +192,9 @@ def _less(rows, column, a, b, label_a, label_b):
 
 
 def _both(first, second):
+    """Both parts of a claim: one that fails refutes it; one that cannot be tested leaves it untested."""
     verdicts = {first[0], second[0]}
-    verdict = FAILS if FAILS in verdicts else UNRESOLVED if UNRESOLVED in verdicts else HOLDS
+    verdict = next((v for v in (FAILS, UNTESTABLE, UNRESOLVED) if v in verdicts), HOLDS)
     return verdict, f"{first[1]}; {second[1]}"
 
 
@@ -222,7 +240,7 @@ def _best(rows: list[Row], key: tuple) -> tuple[str, str]:
     """Verdict on "row ``key`` has the lowest mean MAPE"; a runner-up within noise is "not resolved"."""
     means = {r.key: r.ours["mape"]["mean"] for r in rows}
     if key not in means:
-        return FAILS, f"no row {key}"
+        return UNTESTABLE, f"No runs of {key}"
     best = min(means, key=means.get)
     evidence = f"lowest mean MAPE at {best} ({means[best]:.2f} %); {key}: {means[key]:.2f} %"
     if best == key:
@@ -267,8 +285,16 @@ def render(table: str, rows: list[Row], title: str) -> tuple[str, list[list[str]
                           + [f"{r.paper[c]}" if r.paper else "" for c in COLUMNS])
     md += _baseline_table(keys, rows)
     md += ["", "## The paper's conclusions", ""]
+    tested = [r for r in rows if r.system == PAPER_SYSTEM]
+    others = sorted({r.system for r in rows} - {PAPER_SYSTEM})
+    if others:
+        md += [f"The paper's {_table_name(table)} is of {PAPER_SYSTEM}s; runs of "
+               f"{', '.join(s + 's' for s in others)} have no paper value beside them and are left out here.", ""]
     for conclusion in CONCLUSIONS[table]:
-        verdict, evidence = conclusion.test(rows)
+        if tested:
+            verdict, evidence = conclusion.test(tested)
+        else:
+            verdict, evidence = UNTESTABLE, f"No {PAPER_SYSTEM} runs below this directory"
         md.append(f"- **{verdict}**: {conclusion.text}. {evidence}.")
     header = (list(keys) + [f"{c}_mean" for c in COLUMNS] + [f"{c}_std" for c in COLUMNS]
               + [f"{c}_paper" for c in COLUMNS])
@@ -294,7 +320,7 @@ def _baseline_table(keys: tuple, rows: list[Row]) -> list[str]:
         q = r.ours["mape"]["mean"]
         cells = [f"{r.baselines[b]['mape']:.2f}" if b in r.baselines else "-" for b in present]
         gaps = [f"{q - r.baselines[b]['mape']:+.2f}" if b in r.baselines else "-" for b in ("oracle", "dp")]
-        md.append("| " + " | ".join(str(k) for k in r.key) + f" | {q:.2f} +- {r.ours['mape']['std']:.2f} | "
+        md.append("| " + " | ".join(map(_cell, r.key)) + f" | {q:.2f} +- {r.ours['mape']['std']:.2f} | "
                   + " | ".join(cells) + " | " + " | ".join(gaps) + " |")
     return md
 
@@ -308,44 +334,130 @@ def _seeds(rows: list[Row]) -> str:
     return ", ".join(map(str, counts)) or "0"
 
 
-def detect_table(found: list[tuple[dict, dict]]) -> str:
+def _table_name(table: str) -> str:
+    return "Table " + table.removeprefix("paper_table")
+
+
+def detect_table(found: list[tuple[dict, dict]]) -> str | None:
+    """The paper table these runs reproduce (all of one ``paper_table*`` experiment), else None."""
     names = {s.get("experiment") for s, _ in found}
-    names.discard(None)
-    if len(names) != 1 or next(iter(names)) not in PAPER:
-        raise ValueError(f"cannot tell which paper table these runs reproduce "
-                         f"(experiments: {sorted(map(str, names))}); pass --table, one of {sorted(PAPER)}")
-    return next(iter(names))
+    return next(iter(names)) if len(names) == 1 and next(iter(names)) in PAPER else None
 
 
-def paper_comparison(settings: dict, summary: dict) -> str:
-    """One line: our mean metrics beside the paper's row for the same setting, where it has one.
+# The paper table whose row a single run of an experiment is set beside.
+# Fig. 6's tank run is one of Table 4's settings; the cage experiment (Fig. 5) has no numbers.
+_PAPER_ROW_OF = {"paper_table4": "paper_table4", "paper_fig6_tank": "paper_table4",
+                 "paper_table5": "paper_table5", "paper_table6": "paper_table6"}
 
-    The paper's tables are all tank experiments; its cage experiment (Fig. 5) has no numbers.
-    """
+
+def paper_comparison(settings: dict, summary: dict) -> str | None:
+    """One line: our mean metrics beside the paper's row, for a run of the matching paper
+    experiment (``+experiment=paper_*`` on its system and the paper's reference curve); None for
+    any other run, which the paper has no numbers for."""
+    experiment = settings.get("experiment")
+    if settings.get("reference", "thailand") != "thailand":  # the user's own growth curve
+        return None
     ours = ", ".join(f"{LABELS[c]} {_fmt(summary[c]['mean'], 'mape')}" for c in ("mape", "final_weight", "fcr"))
-    if settings["system"] != "tank":
-        return (f"ours: {ours}. The paper reports no numbers for cages (Fig. 5 only); "
-                f"its tank Table 4 gives MAPE 4.86-12.87 %, final 351-425 g, FCR 1.02-1.05.")
-    key = (_norm(settings["dw"]), _norm(settings["dt"]), settings["reward"])
-    paper = dict(PAPER["paper_table4"]["rows"]).get(key)
+    if experiment == "paper_fig5_cage" and settings["system"] == "cage":
+        return f"ours: {ours}. The paper reports no numbers for its cage experiment (Fig. 5 only)."
+    table = _PAPER_ROW_OF.get(experiment)
+    if table is None or settings["system"] != PAPER_SYSTEM:
+        return None
+    keys = PAPER[table]["keys"]
+    key = tuple(_norm(_key_of(settings, k)) for k in keys)
+    where = ", ".join(f"{k} {v}" for k, v in zip(keys, key, strict=True))
+    paper = {tuple(_norm(v) for v in k): vals for k, vals in PAPER[table]["rows"]}.get(key)
     if paper is None:
-        return f"ours: {ours}. The paper's Table 4 has no row for dw {key[0]}, dt {key[1]}, {key[2]}."
+        return f"ours: {ours}. The paper's {_table_name(table)} has no row for {where}."
     theirs = dict(zip(COLUMNS, paper, strict=True))
-    return (f"ours: {ours}; paper Table 4 (dw {key[0]}, dt {key[1]}, {key[2]}): "
+    return (f"ours: {ours}; paper {_table_name(table)} ({where}): "
             f"MAPE % {theirs['mape']}, final g {theirs['final_weight']}, FCR {theirs['fcr']}.")
 
 
+# -- a report of any runs (not a paper table): one row per run, keyed by what differs --------------
+
+_NOT_SETTINGS = ("timing", "provenance", "config", "path")  # recorded beside the settings, not settings
+
+
+def _flat(tree, prefix: str = "") -> dict:
+    if not isinstance(tree, dict):
+        return {prefix: tree}
+    out = {}
+    for k, v in tree.items():
+        out.update(_flat(v, f"{prefix}{k}."))
+    return {k.rstrip("."): v for k, v in out.items()}
+
+
+def _run_settings(metrics: dict) -> dict:
+    """A run's settings as flat ``key.path -> value``: the configuration as the user wrote it
+    (``settings.config``, when recorded) with the grid point's values applied."""
+    settings = metrics["settings"]
+    given = settings.get("config")
+    if given is None:
+        given = {k: v for k, v in settings.items() if k not in _NOT_SETTINGS}
+    flat = {k: v for k, v in _flat(given).items() if k != "grid" and not k.startswith("grid.")}
+    flat.update(metrics.get("point") or {})
+    return flat
+
+
+def run_rows(root: Path, found: list[tuple[dict, dict]]) -> tuple[tuple, list[Row]]:
+    """One row per run below ``root``, keyed by its directory and the settings that differ between runs."""
+    flats = [_run_settings(m) for _, m in found]
+    names = sorted({k for f in flats for k in f})
+    varying = tuple(k for k in names if len({json.dumps(f.get(k), sort_keys=True) for f in flats}) > 1)
+    rows = []
+    for (settings, metrics), flat in zip(found, flats, strict=True):
+        where = str(Path(metrics["path"]).relative_to(root)) if metrics.get("path") else "?"
+        rows.append(Row((where, *(flat.get(k) for k in varying)), {c: metrics[c] for c in COLUMNS}, None,
+                        metrics.get("baselines", {}), settings.get("system", "?")))
+    return ("run", *varying), rows
+
+
+def render_runs(keys: tuple, rows: list[Row], title: str) -> tuple[str, list[list[str]]]:
+    """Markdown and CSV of runs that are not a paper table: our metrics, no paper column."""
+    md = [f"# {title}", "", f"Mean +- std over seeds (n = {_seeds(rows)}), one row per run"
+          + (", keyed by the settings that differ between them." if len(keys) > 1 else ".")
+          + " These runs are not one of the paper's Tables 4-6, so no paper value stands beside them and no "
+          "conclusion of the paper is checked (`--table` sets tank runs of a paper table's settings beside it).", ""]
+    md.append("| " + " | ".join(keys) + " | " + " | ".join(LABELS[c] for c in COLUMNS) + " | MAPE % median |")
+    md.append("|" + "---|" * (len(keys) + len(COLUMNS) + 1))
+    table_rows = []
+    for r in rows:
+        ours = [f"{_fmt(r.ours[c]['mean'], c)} +- {_fmt(r.ours[c]['std'], c)}" for c in COLUMNS]
+        median = statistics.median(x for x in r.ours["mape"]["per_seed"] if x is not None)
+        md.append("| " + " | ".join(map(_cell, r.key)) + " | " + " | ".join(ours) + f" | {median:.2f} |")
+        table_rows.append([_cell(k) for k in r.key] + [_csv(r.ours[c]["mean"]) for c in COLUMNS]
+                          + [_csv(r.ours[c]["std"]) for c in COLUMNS])
+    md += _baseline_table(keys, rows)
+    header = list(keys) + [f"{c}_mean" for c in COLUMNS] + [f"{c}_std" for c in COLUMNS]
+    return "\n".join(md) + "\n", [header] + table_rows
+
+
+def _cell(value) -> str:
+    if value is None:
+        return "-"
+    return value if isinstance(value, str) else json.dumps(value)
+
+
 def write_report(root: Path, table: str | None = None) -> Path:
-    """Write report.md and report.csv into ``root``; return the markdown path."""
+    """Write report.md and report.csv into ``root``; return the markdown path.
+
+    ``table`` (default: from the runs' experiment) sets the runs beside a paper table; runs
+    that are no paper table get one row each, keyed by the settings that differ between them.
+    """
     root = Path(root)
     found = collect(root)
     if not found:
         raise ValueError(f"no metrics.json below {str(root)!r}")
-    table = table or detect_table(found)
-    if table not in PAPER:
+    if table is not None and table not in PAPER:
         raise ValueError(f"unknown table {table!r}; allowed: {sorted(PAPER)}")
-    rows = build_rows(table, found)
-    md, csv_rows = render(table, rows, f"{table} ({root})")
+    table = table or detect_table(found)
+    if table is None:
+        keys, rows = run_rows(root, found)
+        md, csv_rows = render_runs(keys, rows, f"runs below {root}")
+    else:
+        rows = build_rows(table, found)
+        md, csv_rows = render(table, rows, f"{table} ({root})")
     (root / "report.md").write_text(md)
     with (root / "report.csv").open("w", newline="") as handle:
         csv.writer(handle).writerows(csv_rows)
@@ -354,8 +466,9 @@ def write_report(root: Path, table: str | None = None) -> Path:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="aquajax-report", description=__doc__.splitlines()[0])
-    parser.add_argument("root", type=Path, help="directory holding the runs of one experiment")
-    parser.add_argument("--table", choices=sorted(PAPER), help="paper table (default: from the runs)")
+    parser.add_argument("root", type=Path, help="directory holding the runs (a run, a grid, a sweep, an experiment)")
+    parser.add_argument("--table", choices=sorted(PAPER),
+                        help="set the runs beside this paper table (default: the runs' experiment, if a paper table)")
     args = parser.parse_args(argv)
     try:
         path = write_report(args.root, args.table)

@@ -173,6 +173,8 @@ def test_cli_end_to_end_writes_every_output(tmp_path):
     assert tables["policy_changes"].shape == (2, 20)
     assert "outputs in" in proc.stdout
     assert "oracle (open loop)" in proc.stdout and "Q-learning (2 seeds)" in proc.stdout
+    assert "[aquajax] MAPE " in proc.stdout and ".:" not in proc.stdout  # one run: no directory label
+    assert "Table 4" not in proc.stdout  # a run on the user's own curve is set beside no paper row
     header = (out / "baselines_schedule.csv").read_text().splitlines()[0].split(",")
     assert header[:5] == ["day", "reference_weight_g", "oracle_weight_g", "oracle_feeding_level",
                           "oracle_temperature_C"]
@@ -239,3 +241,38 @@ def test_cli_sweep_with_the_joblib_launcher_preset(tmp_path):
     alphas = sorted(json.loads((tmp_path / "sweep" / job / "metrics.json").read_text())["settings"]["agent"]["alpha"]
                     for job in ("0", "1"))
     assert alphas == pytest.approx([0.1, 0.5])
+
+
+# The console summary of a run (in process, no training: write_outputs' index as it gives it).
+def _index_row(where, point=None, versus_paper=None):
+    return {"dir": where, "point": point or {}, "mape_mean": 4.2, "episodes_mean": 20.0, "versus_paper": versus_paper}
+
+
+def test_console_summary_labels_grid_points_by_their_directory():
+    from aquajax import cli
+
+    lines = cli.summary_lines([_index_row("point_000", {"agent.alpha": 0.1}),
+                               _index_row("point_001", {"agent.alpha": 0.5})], seeds=2)
+    assert lines == ["[aquajax] point_000: MAPE 4.20 % (mean over 2 seeds), episodes 20  {'agent.alpha': 0.1}",
+                     "[aquajax] point_001: MAPE 4.20 % (mean over 2 seeds), episodes 20  {'agent.alpha': 0.5}"]
+    assert cli.summary_lines([_index_row(".")], seeds=2) == ["[aquajax] MAPE 4.20 % (mean over 2 seeds), episodes 20"]
+
+
+@pytest.mark.parametrize("overrides, paper_row", [
+    (["+experiment=paper_fig6_tank"], "paper Table 4 (dw 10, dt 7, reward l2): MAPE % 4.86"),
+    (["+experiment=paper_fig6_tank", "mdp=tracking", "reward=l1"], "paper Table 4 (dw 10, dt 7, reward l1)"),
+    (["+experiment=paper_fig5_cage"], "no numbers for its cage experiment"),
+    (["system=tank"], None),  # a tank run of no paper experiment
+    ([], None),  # the default cage run
+])
+def test_only_a_paper_experiment_is_set_beside_a_paper_row(overrides, paper_row):
+    from aquajax import cli, report
+
+    settings = config.describe(config.resolve(_compose(overrides)))
+    summary = {c: {"mean": 5.0} for c in report.COLUMNS}
+    line = report.paper_comparison(settings, summary)
+    lines = cli.summary_lines([_index_row(".", versus_paper=line)], seeds=10)
+    if paper_row is None:
+        assert line is None and len(lines) == 1
+    else:
+        assert paper_row in lines[-1] and len(lines) == 2
