@@ -2,8 +2,11 @@
 
 Modules, in the one direction data flows: ``growth`` (ODE), ``reference``
 (desired trajectories), ``forcing`` (water conditions), ``env`` (cage and tank
-systems), ``discretise`` (state grid), ``rewards``, ``qlearning``, ``train``
-(batched trainer; ``checkpoint`` its saved state), ``evaluate`` and
+systems: one transition and the episode end), ``discretise`` (state grid),
+``rewards``, ``qlearning`` (one-transition maths), ``kernels`` (XLA:CPU tuning),
+``table`` (the batch's table layout), ``learners`` (plug-in tabular learners),
+``train`` (the batched trainer), ``runner`` (where runs train: devices, pinned
+processes; ``checkpoint`` the saved state), ``evaluate`` and
 ``metrics``, ``baselines`` (optimal control, MPC, dynamic programming, farm
 tables), ``config`` (Hydra settings), ``pipeline`` (train + evaluate a setup),
 ``io``, ``provenance``, ``plots``, ``report``, ``cli``, ``bench``; ``loop`` is
@@ -18,15 +21,18 @@ from aquajax import (
     evaluate,
     forcing,
     growth,
+    learners,
     metrics,
     qlearning,
     reference,
     rewards,
+    runner,
     train,
 )
 from aquajax.env import EnvConfig, EnvParams
 from aquajax.growth import GrowthParams, preset
-from aquajax.train import AgentParams, TrainParams, TrainStatic, fit, make_train
+from aquajax.runner import fit
+from aquajax.train import AgentParams, TrainParams, TrainStatic, make_train
 
 __all__ = [
     "AgentParams",
@@ -42,12 +48,14 @@ __all__ = [
     "fit",
     "forcing",
     "growth",
+    "learners",
     "make_train",
     "metrics",
     "preset",
     "qlearning",
     "reference",
     "rewards",
+    "runner",
     "train",
 ]
 __version__ = "0.1.0"

@@ -131,14 +131,14 @@ def _available_mb() -> float | None:
 
 def trainer_rate(system: str, runs: int, envs: int, ready=None) -> dict:
     """The jitted trainer's steady env-steps/s on ``runs`` x ``envs`` in this process, its runs cut
-    into parts over the local devices as :func:`aquajax.train.fit` does; with compile_s and parts.
+    into parts over the local devices as :func:`aquajax.runner.fit` does; with compile_s and parts.
 
     Chunks are timed for at least :data:`MIN_TIMED_S` after a warm-up chunk; ``ready()``, if
     given, is called between the two (it returns when the timing may start)."""
     import jax
     import numpy as np
 
-    from aquajax import train
+    from aquajax import runner, train
 
     chunk = chunk_episodes(runs, envs)
     setup = _setup(system, DW, DT, envs, chunk)
@@ -146,10 +146,10 @@ def trainer_rate(system: str, runs: int, envs: int, ready=None) -> dict:
     init, run_chunk, _ = train.make_train(static)
     params = jax.tree_util.tree_map(lambda x: jax.numpy.broadcast_to(x, (runs,) + np.shape(x)), setup.params)
     keys = jax.random.split(jax.random.PRNGKey(0), runs)
-    devices = train.part_devices(runs, jax.local_devices())  # the runs cut into parts, as train.fit does
+    devices = runner.part_devices(runs, jax.local_devices())  # the runs cut into parts, as runner.fit does
     padded = -(-runs // len(devices)) * len(devices)
-    parts = train.split_runs(train.pad_runs(jax.jit(init)(keys, params), padded), devices)
-    part_params = train.split_runs(train.pad_runs(params, padded), devices)
+    parts = runner.split_runs(runner.pad_runs(jax.jit(init)(keys, params), padded), devices)
+    part_params = runner.split_runs(runner.pad_runs(params, padded), devices)
     chunk_fn = jax.jit(run_chunk, donate_argnums=0)
     t0 = time.perf_counter()
     chunk_fn.lower(parts[0], part_params[0]).compile()
@@ -173,34 +173,27 @@ def trainer_rate(system: str, runs: int, envs: int, ready=None) -> dict:
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
-def _pinned_rates(system: str, runs: int, envs: int, n_workers: int) -> list[dict]:
-    """:func:`trainer_rate` of each worker's share of the runs, measured at once in one process per
-    core, each pinned to its core (:mod:`aquajax.workers`, as ``aquajax-study`` trains)."""
-    from aquajax import workers
+def _pinned_rate(system: str, runs: int, envs: int) -> dict:
+    """:func:`trainer_rate` in a pinned process, timed once every process of its pool is warm."""
+    from aquajax import runner
 
-    ready = "lambda: (print('ready', flush=True), sys.stdin.readline())"  # then wait for the parent's go
-    procs = workers.start_pinned([f"from aquajax import bench; import json, sys; "
-                                  f"print(json.dumps(bench.trainer_rate({system!r}, {len(share)}, {envs}, {ready})))"
-                                  for share in workers.shares(runs, n_workers)],
-                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-    for proc in procs:  # every worker compiled and warmed up (or exited: its error follows below)
-        while proc.stdout.readline() not in ("ready\n", ""):
-            pass
-    for proc in procs:
-        if proc.poll() is None:
-            proc.stdin.write("go\n")
-            proc.stdin.flush()
-    outputs = [proc.communicate()[0] for proc in procs]
-    for proc in procs:
-        if proc.returncode != 0:
-            raise RuntimeError(f"a pinned trainer process exited with code {proc.returncode}")
-    return [json.loads(out.strip().splitlines()[-1]) for out in outputs]
+    return trainer_rate(system, runs, envs, ready=runner.together)
+
+
+def _pinned_rates(system: str, runs: int, envs: int, n_workers: int) -> list[dict]:
+    """:func:`trainer_rate` of each share of the runs, measured at once in one process per core,
+    each pinned to its core (:func:`aquajax.runner.pinned`, as the commands train)."""
+    from aquajax import runner
+
+    with runner.pinned(n_workers) as (pool, _):
+        jobs = [pool.submit(_pinned_rate, system, len(share), envs) for share in runner.shares(runs, n_workers)]
+        return [job.result() for job in jobs]
 
 
 def run_case(name: str, c_binary: str | None, c_note: str, quick: bool = False) -> dict:
     import jax
 
-    from aquajax import fastloop, train, workers
+    from aquajax import fastloop, runner
 
     system, runs, envs = CASES[name]
     chunk = chunk_episodes(runs, envs)
@@ -208,13 +201,13 @@ def run_case(name: str, c_binary: str | None, c_note: str, quick: bool = False) 
     static = setup.static._replace(record_policy_changes=False)
     table_mb = runs * static.grid.n_states * static.env.n_actions * 4 / 2**20
     budget_mb = (2 + (envs > 1)) * table_mb + 500  # tables in and out (and the duplicate counts)
-    n_workers = workers.worker_count(runs)
+    n_workers = runner.process_count(runs)
     out = {
         "case": name, "system": system, "runs": runs, "envs": envs, "dw": DW, "dt": DT,
         "states": static.grid.n_states, "actions": static.env.n_actions, "episodes_per_chunk": chunk,
         "q_tables_mb": round(table_mb, 1), "memory_budget_mb": round(budget_mb),
         "device": jax.devices()[0].platform, "devices": len(jax.local_devices()),
-        "parts": len(train.part_devices(runs, jax.local_devices())), "workers": n_workers,
+        "parts": len(runner.part_devices(runs, jax.local_devices())), "workers": n_workers,
     }
     available = _available_mb()
     if out["device"] == "cpu" and available is not None and budget_mb > 0.8 * available:

@@ -31,7 +31,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from aquajax import checkpoint, config, devices, io, pipeline, plots, provenance, report, train
+from aquajax import checkpoint, config, devices, io, pipeline, plots, provenance, report, runner
 from aquajax.baselines import suite
 
 log = logging.getLogger("aquajax")
@@ -83,7 +83,7 @@ class _StopRequest:
         first = self.signum is None
         self.signum = signum
         if not (first and self.training):
-            raise train.Interrupted(-1, -1, None)
+            raise runner.Interrupted(-1, -1, None)
 
     def requested(self) -> bool:
         if self.signum is not None:
@@ -94,7 +94,7 @@ class _StopRequest:
         """From now on a signal stops at once; one that came during the last chunk does so now."""
         self.training = False
         if self.signum is not None:
-            raise train.Interrupted(-1, -1, None)
+            raise runner.Interrupted(-1, -1, None)
 
 
 def train_from_config(cfg: DictConfig, outdir: Path, stop: _StopRequest | None = None) -> list[dict]:
@@ -103,9 +103,11 @@ def train_from_config(cfg: DictConfig, outdir: Path, stop: _StopRequest | None =
     if _prepare(outdir, setup, bool(cfg.get("resume", False)), bool(cfg.get("overwrite", False))) == "complete":
         log.info(f"[aquajax] {outdir} already holds the complete results of this configuration; nothing to do")
         return []
+    runs = setup.seeds * len(config.grid_points(setup))
     results, info = pipeline.run(setup, progress=bool(cfg.output.progress), checkpoint=outdir / checkpoint.FILENAME,
                                  should_stop=stop.requested if stop else None,
-                                 after_training=stop.training_done if stop else None)
+                                 after_training=stop.training_done if stop else None,
+                                 processes=runner.process_count(runs))
     extra = {"provenance": provenance.collect(), "config": OmegaConf.to_container(cfg, resolve=True)}
     index = write_outputs(setup, results, info, outdir, figures=bool(cfg.output.figures), extra=extra)
     for line in summary_lines(index, setup.seeds):
@@ -232,7 +234,7 @@ def _app(cfg: DictConfig) -> None:
         print(f"aquajax-train: error: {err}", file=sys.stderr)
         _remove_bookkeeping_only(outdir)
         sys.exit(2)
-    except train.Interrupted as err:
+    except runner.Interrupted as err:
         name = signal.Signals(stop.signum).name if stop.signum else "signal"
         done = f"after {err.episodes}/{err.total} episodes, " if err.episodes >= 0 else ""
         print(f"aquajax-train: stopped by {name} {done}checkpoint in {outdir}; resume with: {_resume_hint(outdir)}",
@@ -252,6 +254,11 @@ def _remove_bookkeeping_only(outdir: Path) -> None:
 def main() -> None:
     devices.use_all_cores()  # before JAX starts: train on every core
     devices.use_compilation_cache()
+    try:  # each override (each value of a sweep) checked before Hydra composes: one line naming the key
+        config.check_command_line(sys.argv[1:])
+    except ValueError as err:
+        print(f"aquajax-train: error: {err}", file=sys.stderr)
+        sys.exit(2)
     hydra.main(version_base="1.3", config_path=str(config.conf_dir()), config_name="config")(_app)()
 
 

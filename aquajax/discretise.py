@@ -22,6 +22,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from aquajax.env import Harvest
+
 Array = jax.Array
 
 
@@ -93,6 +95,13 @@ def state_index(w: Array, t: Array, grid: Discretiser) -> Array:
     return time_bin(t, grid) * grid.n_wbins + weight_bin(w, grid)
 
 
-def is_last_bins(w: Array, t: Array, grid: Discretiser) -> Array:
-    """True where the state is in the last time bin and the last weight bin."""
-    return (time_bin(t, grid) == grid.n_tbins - 1) & (weight_bin(w, grid) == grid.n_wbins - 1)
+def harvest(grid: Discretiser | GridParams) -> Harvest:
+    """The environment's ``last_bins`` episode end on ``grid``: the last time and weight bin.
+
+    ``aquajax.env.harvested(w, t, harvest(grid))`` is True exactly where
+    ``state_index(w, t, grid)`` is the grid's last state of its last time bin.
+    """
+    as_array = lambda x, dtype: jnp.asarray(x, dtype)  # noqa: E731
+    return Harvest(w_min=as_array(grid.w_min, jnp.float32), dw=as_array(grid.dw, jnp.float32),
+                   w_bin=as_array(grid.n_wbins, jnp.float32) - 1,
+                   t_step=(as_array(grid.n_tbins, jnp.int32) - 1) * as_array(grid.dt, jnp.int32))

@@ -12,6 +12,16 @@ DO and UIA come from the forcing profile for both. Observations are physical
 (weight g, step, reference weight g); the state index is the job of
 :mod:`aquajax.discretise`. ``reset(key, params)`` and
 ``step(key, state, action, params)`` batch with ``jax.vmap``.
+
+**The episode end is the environment's** (:func:`episode_over`), and every consumer
+(trainer, DP, gymnax wrapper, rollouts) takes it from :func:`step`:
+
+- ``episode_end="fixed"`` (paper): the episode is the culture period; the step into
+  its last day is terminal.
+- ``episode_end="last_bins"`` (the authors' code): the episode terminates once the
+  fish is harvested (:class:`Harvest`: the last weight bin of the learner's grid
+  reached in its last time bin), and is truncated (not terminal: a learner
+  bootstraps) at the ``max_steps`` cap.
 """
 
 from __future__ import annotations
@@ -28,6 +38,8 @@ from aquajax.forcing import Forcing
 Array = jax.Array
 
 SYSTEMS = ("cage", "tank")
+EPISODE_ENDS = ("fixed", "last_bins")
+NEVER = 2**30  # a step no episode reaches (Harvest.t_step of a rule that never harvests)
 
 
 class EnvConfig(NamedTuple):
@@ -40,10 +52,27 @@ class EnvConfig(NamedTuple):
     reward_timing: str = "current"  # rewards.TIMINGS: "current" (paper), "next", "previous" (authors' code)
     substeps: int = 1  # integrator sub-steps per decision
     integrator: str = "euler"  # "euler" or "rk4"
+    episode_end: str = "fixed"  # EPISODE_ENDS: the culture period, or the authors' harvest rule
+    max_steps: int = 0  # steps after which a "last_bins" episode is truncated; 0: the culture period
 
     @property
     def n_actions(self) -> int:
         return self.n_feed * self.n_temp
+
+    @property
+    def episode_steps(self) -> int:
+        """Most steps an episode lasts: the culture period, or the ``last_bins`` cap."""
+        return self.max_steps or self.horizon
+
+
+class Harvest(NamedTuple):
+    """When a ``last_bins`` episode terminates: once ``floor((w - w_min) / dw) >= w_bin`` at a
+    step ``>= t_step`` (the last weight and time bin of a grid, :func:`aquajax.discretise.harvest`)."""
+
+    w_min: Array  # (), g
+    dw: Array  # (), g
+    w_bin: Array  # (), float32, the weight bin index that harvests
+    t_step: Array  # (), int32, first step of the harvest window
 
 
 class EnvParams(NamedTuple):
@@ -58,6 +87,8 @@ class EnvParams(NamedTuple):
     reward_weights: Array  # (4,), weights of e^2, |e|, f^2, |f| (rewards.WEIGHTS)
     lam: Array  # (), feed penalty of the reward
     step_days: Array  # (), days integrated per decision (paper 1; authors' code 7)
+    harvest: Harvest  # the "last_bins" episode end (never harvests unless set, :func:`with_harvest`)
+    series_start: Array  # (), int32, step of the first value of forcing and w_ref (0; see :func:`window`)
 
 
 class EnvState(NamedTuple):
@@ -77,6 +108,7 @@ class StepInfo(NamedTuple):
     T: Array  # (), temperature applied, degC
     ration: Array  # (), feed given this step, g per fish
     error: Array  # (), relative tracking error that entered the reward
+    terminated: Array  # (), bool, the episode ended by the MDP's rule (no bootstrap past it)
 
 
 def check_config(config: EnvConfig) -> None:
@@ -101,6 +133,20 @@ def check_config(config: EnvConfig) -> None:
         raise ValueError(f"substeps={config.substeps} must be >= 1")
     if config.horizon < 1:
         raise ValueError(f"horizon={config.horizon} must be >= 1")
+    if config.episode_end not in EPISODE_ENDS:
+        raise ValueError(f"unknown episode_end {config.episode_end!r}; allowed: {list(EPISODE_ENDS)}")
+    if not (isinstance(config.max_steps, int) and config.max_steps >= 0):
+        raise ValueError(f"max_steps={config.max_steps!r} must be an integer >= 0 (0: the culture period)")
+    if config.episode_end == "fixed" and config.max_steps not in (0, config.horizon):
+        raise ValueError(
+            f"max_steps={config.max_steps} must equal the culture period "
+            f"({config.horizon} steps) when episode_end='fixed'"
+        )
+    if config.episode_end == "last_bins" and 0 < config.max_steps < config.horizon:
+        raise ValueError(
+            f"max_steps={config.max_steps} must be >= the culture period "
+            f"({config.horizon} steps) when episode_end='last_bins'"
+        )
 
 
 def feed_grid(n: int, low: float = 0.01, high: float = 1.0) -> np.ndarray:
@@ -126,28 +172,34 @@ def temperature_grid(n: int, low: float, high: float, params: growth.GrowthParam
     return np.linspace(low, high, n, dtype=np.float32)
 
 
-def _at(x: Array, t: Array) -> Array:
-    """x[t] with t clamped to the last index (steps past the end read the last value)."""
-    return x[jnp.minimum(t, x.shape[-1] - 1)]
-
-
-# The step index a step starts from under :func:`window`'s parameters.
-WINDOW_STEP = 1
+def _at(x: Array, t: Array, start: Array) -> Array:
+    """The value of series ``x`` (first value at step ``start``) at step t, clamped to its ends
+    (steps past the end read the last value)."""
+    return x[jnp.clip(t - start, 0, x.shape[-1] - 1)]
 
 
 def window(params: EnvParams, t: Array, time_axis: int = -1) -> EnvParams:
     """``params`` with each per-step series (``forcing``, ``w_ref``) cut to its values at steps
-    t - 1, t and t + 1 (clamped as :func:`step` clamps), the only ones a step from ``t`` reads.
+    t - 1, t and t + 1 (clamped as :func:`step` clamps), the only ones a step from ``t`` reads,
+    and ``series_start`` t - 1 (a scalar: map it with :func:`batch_axes`).
 
-    A step from step ``WINDOW_STEP`` under the window is the step from step ``t`` under ``params``.
-    ``t`` is one step for all; ``time_axis`` is the series' time axis (it comes last in the
-    window), so a batch can keep its series time-major, each step's values side by side.
+    A step from step ``t`` under the window is the step from ``t`` under ``params``; ``t`` is one
+    step for all; ``time_axis`` is the series' time axis (it comes last in the window), so a batch
+    can keep its series time-major, each step's values side by side (the trainer reads one
+    contiguous slice per step instead of gathering each env's day).
     """
     def cut(x: Array) -> Array:
         at = lambda i: jax.lax.dynamic_index_in_dim(x, jnp.clip(i, 0, x.shape[time_axis] - 1), time_axis)  # noqa: E731
         return jnp.moveaxis(jnp.concatenate([at(t - 1), at(t), at(t + 1)], axis=time_axis), time_axis, -1)
 
-    return params._replace(forcing=jax.tree_util.tree_map(cut, params.forcing), w_ref=cut(params.w_ref))
+    return params._replace(forcing=jax.tree_util.tree_map(cut, params.forcing), w_ref=cut(params.w_ref),
+                           series_start=jnp.asarray(t - 1, jnp.int32))
+
+
+def batch_axes(params: EnvParams, axis: int | None) -> EnvParams:
+    """A ``vmap`` ``in_axes`` prefix for ``params``: ``axis`` for every leaf but the scalar
+    ``series_start`` of a :func:`window`, which all share."""
+    return jax.tree_util.tree_map(lambda _: axis, params)._replace(series_start=None)
 
 
 def time_major(params: EnvParams) -> EnvParams:
@@ -157,7 +209,24 @@ def time_major(params: EnvParams) -> EnvParams:
 
 
 def observe(state: EnvState, params: EnvParams) -> Obs:
-    return Obs(w=state.w, t=state.t, w_ref=_at(params.w_ref, state.t))
+    return Obs(w=state.w, t=state.t, w_ref=_at(params.w_ref, state.t, params.series_start))
+
+
+def harvested(w: Array, t: Array, rule: Harvest) -> Array:
+    """True where a fish of weight ``w`` (g) on step ``t`` is harvested by ``rule``."""
+    return (t >= rule.t_step) & (jnp.floor((w - rule.w_min) / rule.dw) >= rule.w_bin)
+
+
+def episode_over(w: Array, t: Array, params: EnvParams, config: EnvConfig) -> tuple[Array, Array]:
+    """(terminated, truncated) after a step into weight ``w`` (g) on step ``t``.
+
+    ``fixed``: terminated at the end of the culture period, never truncated. ``last_bins``:
+    terminated once :func:`harvested`, else truncated at ``config.episode_steps``.
+    """
+    if config.episode_end == "fixed":
+        return t >= config.horizon, jnp.zeros_like(t >= config.horizon)
+    terminated = harvested(w, t, params.harvest)
+    return terminated, ~terminated & (t >= config.episode_steps)
 
 
 def reset(key: Array, params: EnvParams) -> tuple[Obs, EnvState]:
@@ -183,8 +252,9 @@ def step(
 ) -> tuple[Obs, EnvState, Array, Array, StepInfo]:
     """Apply ``action`` for one decision step.
 
-    Returns ``(obs, state, reward, done, info)``; ``done`` is True once the
-    culture period (``config.horizon`` steps) is over.
+    Returns ``(obs, state, reward, done, info)``; ``done`` is True once the episode
+    is over (:func:`episode_over`: terminated or truncated), ``info.terminated`` whether
+    it was terminated.
     """
     del key
     f, T = controls(action, state, params, config)
@@ -205,26 +275,41 @@ def apply_controls(
     )
     ration = growth.daily_ration(state.w, f, params.growth) * params.step_days
     t_next = state.t + 1
+    start = params.series_start
     if config.reward_timing == "current":
-        error = rewards.tracking_error(state.w, _at(params.w_ref, state.t))
+        error = rewards.tracking_error(state.w, _at(params.w_ref, state.t, start))
     elif config.reward_timing == "previous":
-        error = rewards.tracking_error(state.w, _at(params.w_ref, jnp.maximum(state.t - 1, 0)))
+        error = rewards.tracking_error(state.w, _at(params.w_ref, jnp.maximum(state.t - 1, 0), start))
     else:
-        error = rewards.tracking_error(w_next, _at(params.w_ref, t_next))
+        error = rewards.tracking_error(w_next, _at(params.w_ref, t_next, start))
     r = rewards.reward(params.reward_weights, error, f, params.lam)
     new_state = EnvState(w=w_next, t=t_next, feed=state.feed + ration)
-    done = t_next >= config.horizon
-    return observe(new_state, params), new_state, r, done, StepInfo(f=f, T=T, ration=ration, error=error)
+    terminated, truncated = episode_over(w_next, t_next, params, config)
+    info = StepInfo(f=f, T=T, ration=ration, error=error, terminated=terminated)
+    return observe(new_state, params), new_state, r, terminated | truncated, info
 
 
 def water(state: EnvState, params: EnvParams) -> tuple[Array, Array]:
     """Dissolved oxygen and un-ionised ammonia (mg/l) of the forcing profile on the state's step."""
-    return _at(params.forcing.DO, state.t), _at(params.forcing.UIA, state.t)
+    start = params.series_start
+    return _at(params.forcing.DO, state.t, start), _at(params.forcing.UIA, state.t, start)
 
 
 def exogenous_temperature(state: EnvState, params: EnvParams) -> Array:
     """Water temperature of the forcing profile on the state's step, degC."""
-    return _at(params.forcing.T, state.t)
+    return _at(params.forcing.T, state.t, params.series_start)
+
+
+def with_harvest(params: EnvParams, rule: Harvest) -> EnvParams:
+    """``params`` whose ``last_bins`` episodes end by ``rule``, whose leaves (a scalar, or one
+    value per run (R,)) are broadcast to the batch of ``params.w0`` ((R,) or (R, E))."""
+    shape = jnp.shape(params.w0)
+
+    def fit(x):
+        x = jnp.asarray(x)
+        return jnp.broadcast_to(x.reshape(x.shape + (1,) * (len(shape) - x.ndim)), shape)
+
+    return params._replace(harvest=jax.tree_util.tree_map(fit, rule))
 
 
 def make_params(
@@ -282,4 +367,6 @@ def make_params(
         reward_weights=as32(rewards.weights(reward)),
         lam=as32(lam),
         step_days=as32(step_days),
+        harvest=Harvest(w_min=as32(0.0), dw=as32(1.0), w_bin=as32(np.inf), t_step=jnp.int32(NEVER)),
+        series_start=jnp.int32(0),
     )

@@ -61,7 +61,7 @@ def _table_rollout(act, params, config, grid, harvest_at_last_bins) -> Rollout:
         action = act(s)
         _, nxt, r, _, info = env.step(None, state, action, params, config)
         if harvest_at_last_bins:
-            harvested = discretise.is_last_bins(state.w, state.t, grid)
+            harvested = env.harvested(state.w, state.t, discretise.harvest(grid))
             nxt = nxt._replace(w=jnp.where(harvested, state.w, nxt.w))
             info = info._replace(f=jnp.where(harvested, 0.0, info.f), ration=jnp.where(harvested, 0.0, info.ration))
             r = jnp.where(harvested, 0.0, r)

@@ -27,9 +27,11 @@ Mapping onto the gymnax API:
   horizon); scale them in the agent if its network needs it.
 - **reward**: that of :func:`aquajax.env.step` (tracking error and feed penalty
   of the configured reward and timing).
-- **episode end**: the culture period (``EnvConfig.horizon`` steps) is a true
+- **episode end**: the environment's (:func:`aquajax.env.episode_over`): with
+  ``episode_end="fixed"`` the culture period (``EnvConfig.horizon`` steps) is a true
   terminal state (``terminated=True``, ``truncated=False``), as in the
-  tabular trainer, which does not bootstrap past it. gymnax then auto-resets to
+  tabular trainer, which does not bootstrap past it; ``info["discount"]`` is 0 only
+  at a terminal step. gymnax then auto-resets to
   the stocking weight on day 0; the pre-reset observation is in
   ``info["final_observation"]``.
 - **state**: :class:`aquajax.env.EnvState` (a NamedTuple pytree); **params**:
@@ -111,7 +113,7 @@ class FishGrowth(_gx_environment.Environment):
         vector, state = self._apply_transition_gradient_policy(self._vector(obs), state)
         extra = {
             "f": info.f, "T": info.T, "ration": info.ration, "error": info.error,
-            "discount": 1.0 - done.astype(jnp.float32),
+            "discount": 1.0 - info.terminated.astype(jnp.float32),
         }
         return vector, state, reward, done, extra
 
@@ -134,12 +136,12 @@ class FishGrowth(_gx_environment.Environment):
         return self.get_obs(state, params, key)
 
     def is_terminated(self, state: env.EnvState, params: env.EnvParams) -> Array:
-        """True once the culture period (``config.horizon`` steps) is over."""
-        return state.t >= self.config.horizon
+        """The environment's terminal episode end (:func:`aquajax.env.episode_over`)."""
+        return env.episode_over(state.w, state.t, params, self.config)[0]
 
     def is_truncated(self, state: env.EnvState, params: env.EnvParams) -> Array:
-        """Never: the only episode end is the (terminal) end of the culture period."""
-        return jnp.zeros((), bool)
+        """The environment's truncation (the ``last_bins`` cap; never for ``fixed`` episodes)."""
+        return env.episode_over(state.w, state.t, params, self.config)[1]
 
     @property
     def name(self) -> str:

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import jax
 import numpy as np
 
-from aquajax import config, evaluate, train
+from aquajax import config, evaluate, runner, train
 from aquajax.baselines import dp, suite
 from aquajax.evaluate import Rollout
 
@@ -54,14 +54,16 @@ def run(
     checkpoint: Path | None = None,
     should_stop: Callable[[], bool] | None = None,
     after_training: Callable[[], None] | None = None,
+    processes: int = 1,
 ) -> tuple[list[PointResult], RunInfo]:
     """Train every (grid point, seed) run together, evaluate each table greedily, and run the
     baselines of ``setup.baselines`` for every grid point.
 
-    ``checkpoint`` and ``should_stop`` are passed to :func:`train.fit` (resume from and write a
-    checkpoint; stop between chunks on request); ``after_training`` is called once training is
-    over, before evaluation and the baselines. The progress reports the median greedy MAPE
-    over the runs after every chunk as its learning signal.
+    ``checkpoint``, ``should_stop`` and ``processes`` are passed to :func:`runner.fit` (resume
+    from and write a checkpoint; stop between chunks on request; train in that many pinned
+    processes); ``after_training`` is called once training is over, before evaluation and the
+    baselines. Training in this process, the progress reports the median greedy MAPE over the
+    runs after every chunk as its learning signal.
     """
     params, keys, points = config.batch(setup)
     static = setup.static
@@ -70,9 +72,9 @@ def run(
         mape = evaluate_tables(setup, params, train.tables(state))[1]["mape"]
         return f"greedy MAPE {float(np.median(np.asarray(mape))):.2f} % (median)"
 
-    result = train.fit(static, params, keys, progress=progress, checkpoint=checkpoint,
-                       fingerprint=config.fingerprint(setup), should_stop=should_stop,
-                       probe=probe if progress else None)
+    result = runner.fit(static, params, keys, progress=progress, checkpoint=checkpoint,
+                        fingerprint=config.fingerprint(setup), should_stop=should_stop,
+                        probe=probe if progress else None, processes=processes)
     if after_training is not None:
         after_training()
     return results(setup, params, points, result)
@@ -84,7 +86,7 @@ def evaluate_tables(setup: config.Setup, params: train.TrainParams, q: jax.Array
     return _evaluate_all(q[:, : s.grid.n_states], params.env, s.env, s.grid, setup.harvest_at_last_bins)
 
 
-def results(setup: config.Setup, params: train.TrainParams, points: list[dict], result: train.FitResult,
+def results(setup: config.Setup, params: train.TrainParams, points: list[dict], result: runner.FitResult,
             baselines: dict[str, suite.Result] | None = None) -> tuple[list[PointResult], RunInfo]:
     """Evaluate a setup's trained batch (``result``, runs as :func:`config.batch` orders them) and
     gather its baselines (``baselines`` if given, e.g. shared between setups, else computed here)."""

@@ -1,8 +1,9 @@
 """Tabular Q-learning pieces (paper eq. 12-14, Algorithm 1).
 
 One-transition maths in the style of rlax (rank-checked, batched by the caller
-with ``vmap``), the exploration schedule as a function of the episode count,
-and the table write as a scatter on a flat table.
+with ``vmap``; the elementwise pieces take any matching shapes), the exploration
+schedule as a function of the episode count, and the table write as a scatter on
+a flat table. The learners of :mod:`aquajax.learners` are built from these.
 
 - TD error: delta = r + discount * max_a' Q(s', a') - Q(s, a); the update is
   Q(s, a) += alpha * delta.
@@ -17,50 +18,9 @@ import chex
 import jax
 import jax.numpy as jnp
 
+from aquajax.kernels import row_argmax, row_max
+
 Array = jax.Array
-
-
-# From this many actions on, the row reductions below are XLA reductions; below it, unrolled
-# chains of elementwise maxima, which XLA:CPU fuses into the loop that reads the row (its
-# reductions are separate kernels, and an argmax one is scalar). In traces of the trainer's step
-# (one device) the chains took 110 us against 240 us for the reductions on 1024 rows of 49 tank
-# actions; for 11 cage actions the two were within the noise of back-to-back runs (1.5e7 against
-# 1.2e7-2.1e7 env-steps/s, 1024 runs, 2 devices). More than 64 actions are untested.
-REDUCE_FROM = 64
-
-
-def row_max(q: Array) -> Array:
-    """max over the last (action) axis, as ``jnp.max(q, -1)``.
-
-    For few actions it is an unrolled chain of elementwise maxima, which XLA:CPU
-    fuses into the surrounding loop (a tiny reduction becomes a separate kernel).
-    """
-    if q.shape[-1] >= REDUCE_FROM:
-        return jnp.max(q, axis=-1)
-    best = q[..., 0]
-    for i in range(1, q.shape[-1]):
-        best = jnp.maximum(best, q[..., i])
-    return best
-
-
-def row_argmax(q: Array, axis: int = -1) -> Array:
-    """argmax over ``axis`` (first index among ties), int32; an unrolled chain like :func:`row_max`
-    for few actions."""
-    return row_argmax_max(q, axis)[0]
-
-
-def row_argmax_max(q: Array, axis: int = -1) -> tuple[Array, Array]:
-    """(argmax, max) over ``axis`` in one pass, as :func:`row_argmax` and :func:`row_max`."""
-    axis = axis % q.ndim
-    if q.shape[axis] >= REDUCE_FROM:
-        return jnp.argmax(q, axis=axis).astype(jnp.int32), jnp.max(q, axis=axis)
-    take = lambda i: jax.lax.index_in_dim(q, i, axis, keepdims=False)  # noqa: E731
-    best, arg = take(0), jnp.zeros(q.shape[:axis] + q.shape[axis + 1:], jnp.int32)
-    for i in range(1, q.shape[axis]):
-        better = take(i) > best
-        best = jnp.where(better, take(i), best)
-        arg = jnp.where(better, jnp.int32(i), arg)
-    return arg, best
 
 
 def td_error(q_tm1: Array, a_tm1: Array, r_t: Array, discount_t: Array, q_t: Array) -> Array:
@@ -74,7 +34,18 @@ def td_error(q_tm1: Array, a_tm1: Array, r_t: Array, discount_t: Array, q_t: Arr
       q_t: (A,) action values at the next state.
     """
     chex.assert_rank([q_tm1, a_tm1, r_t, discount_t, q_t], [1, 0, 0, 0, 1])
-    return r_t + discount_t * row_max(q_t) - q_tm1[a_tm1]
+    return td_target(r_t, discount_t, row_max(q_t)) - q_tm1[a_tm1]
+
+
+def td_target(r_t: Array, discount_t: Array, v_t: Array) -> Array:
+    """The bootstrapped target r + discount * v of a transition whose next state is worth ``v_t``
+    (elementwise: any matching shapes)."""
+    return r_t + discount_t * v_t
+
+
+def toward(q_sa: Array, target: Array, alpha: Array) -> Array:
+    """The table entry ``q_sa`` moved a step ``alpha`` toward ``target`` (eq. 12; elementwise)."""
+    return q_sa + alpha * (target - q_sa)
 
 
 def greedy_probability(episode: Array, eps0: Array, t_eps: Array) -> Array:

@@ -16,7 +16,7 @@ under literal and authors_code. A run's result is the one it would have alone (t
 baselines that do not read the learner's grid or discount (oracle, MPC, fine DP, farm table,
 constant ration) are computed once per distinct system and reward; the table DP and table
 search once per distinct grid, system, reward and discount. Training takes every core (one
-pinned process per core, :mod:`aquajax.workers`); the baselines and each group's outputs are
+pinned process per core, :mod:`aquajax.runner`); the baselines and each group's outputs are
 computed on a second thread beside it, and several presets (``aquajax-study tracking literal``)
 train back to back.
 
@@ -28,7 +28,6 @@ newest, so ``aquajax-report`` and ``scripts/repro_summary.py`` read them as they
 from __future__ import annotations
 
 import argparse
-import itertools
 import logging
 import sys
 import threading
@@ -43,7 +42,7 @@ import matplotlib
 import numpy as np
 from omegaconf import OmegaConf
 
-from aquajax import config, devices, discretise, pipeline, provenance, train, workers
+from aquajax import config, devices, discretise, pipeline, provenance, runner, train
 from aquajax.baselines import suite
 
 log = logging.getLogger("aquajax")
@@ -61,24 +60,21 @@ class Job(NamedTuple):
 
 def expand(experiment: str, mdp: str, overrides: list[str]) -> list[tuple[list[str], str]]:
     """The jobs of an experiment: (overrides, sweep subdirectory) for every combination of its
-    ``hydra.sweeper.params`` (one job with subdirectory "" if it has none)."""
+    ``hydra.sweeper.params`` (one job with subdirectory "" if it has none), as ``aquajax-train -m``
+    expands them (:func:`aquajax.config.sweep_jobs`: Hydra's override grammar, ``a,b``,
+    ``range(...)``, ``choice(...)``); an override for every job that sets a swept key replaces
+    the sweep's values of it."""
     from hydra import compose, initialize_config_dir
 
     base = [f"+experiment={experiment}", f"mdp={mdp}", *overrides]
+    config.check_overrides(base, sweeps=False)
     with initialize_config_dir(config_dir=str(config.conf_dir()), version_base="1.3"):
         cfg = compose(config_name="config", overrides=base, return_hydra_config=True)
-    sweep = dict(cfg.hydra.sweeper.get("params") or {})
-    if not sweep:
-        return [(base, "")]
-    keys = list(sweep)
-    values = [str(sweep[k]).split(",") for k in keys]
-    jobs = []
-    for combo in itertools.product(*values):
-        job = base + [f"{k}={v}" for k, v in zip(keys, combo, strict=True)]
-        with initialize_config_dir(config_dir=str(config.conf_dir()), version_base="1.3"):
-            job_cfg = compose(config_name="config", overrides=job, return_hydra_config=True)
-        jobs.append((job, str(job_cfg.hydra.sweep.subdir)))
-    return jobs
+        sweep = dict(cfg.hydra.sweeper.get("params") or {})
+        if not sweep:
+            return [(base, "")]
+        return [(job, str(compose(config_name="config", overrides=job, return_hydra_config=True).hydra.sweep.subdir))
+                for job in config.sweep_jobs(sweep, base)]
 
 
 def training_key(setup: config.Setup):
@@ -103,12 +99,13 @@ def train_together(jobs: list[Job], progress: bool = True):
     log.info(f"[aquajax] training {len(distinct)} distinct runs ({len(keys)} with the repeats) of {len(jobs)} jobs "
              f"in one call ({static.env.system}, {n_states} states x {static.env.n_actions} actions per table)")
     pick = jnp.asarray(distinct)
-    result = workers.fit(static, jax.tree_util.tree_map(lambda x: x[pick], joined), keys[pick], progress=progress)
+    result = runner.fit(static, jax.tree_util.tree_map(lambda x: x[pick], joined), keys[pick], progress=progress,
+                        processes=runner.process_count(len(distinct)))
     out, start = [], 0
     for p, (_, k, points) in zip(params, batches, strict=True):
         rows = of_run[start:start + len(k)]
         start += len(k)
-        part = result._replace(state=train.select_runs(result.state, jnp.asarray(rows)),
+        part = result._replace(state=runner.select_runs(result.state, jnp.asarray(rows)),
                                policy_changes=result.policy_changes[rows], env_steps=result.env_steps[rows])
         out.append((p._replace(grid=None), points, part))
     return out, result
@@ -280,7 +277,7 @@ def _link_latest(experiments: list[str], results_dir: Path, mdp: str, stamp: str
     log.info(f"[aquajax] study mdp={mdp} done in {time.perf_counter() - t0:.0f} s")
 
 
-def _write_group(group: list[Job], trained: list, whole: train.FitResult, baselines, results_dir: Path,
+def _write_group(group: list[Job], trained: list, whole: runner.FitResult, baselines, results_dir: Path,
                  mdp: str, stamp: str, extra: dict) -> None:
     """Evaluate and write the outputs of a group's jobs (trained together in ``whole``; ``baselines``:
     the future of their :func:`shared_baselines`), each in

@@ -18,7 +18,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from aquajax import qlearning
+from aquajax import kernels, qlearning
 
 Array = jax.Array
 
@@ -81,4 +81,4 @@ def scatter_mean(q_flat: Array, counts: Array, index: Array, value: Array, mask:
 
 def greedy(q: Array) -> Array:
     """Greedy action of every state of every run: (S, R, A) -> (S, R), int32."""
-    return qlearning.row_argmax(q, axis=-1)
+    return kernels.row_argmax(q, axis=-1)

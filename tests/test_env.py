@@ -134,8 +134,16 @@ def test_discretise_bins():
     np.testing.assert_array_equal(discretise.time_bin(t, grid), [0, 0, 1, 47, 47])
     s = discretise.state_index(jnp.float32(30.0), jnp.int32(15), grid)
     assert int(s) == 2 * 41 + 2
-    assert bool(discretise.is_last_bins(jnp.float32(420.0), jnp.int32(335), grid))
-    assert not bool(discretise.is_last_bins(jnp.float32(390.0), jnp.int32(335), grid))
+    harvest = discretise.harvest(grid)  # the last time and weight bin: step >= 329, w >= 406.24 g
+    assert int(harvest.t_step) == 47 * 7 and float(harvest.w_bin) == 40
+    assert bool(env.harvested(jnp.float32(420.0), jnp.int32(335), harvest))
+    assert not bool(env.harvested(jnp.float32(390.0), jnp.int32(335), harvest))
+    assert not bool(env.harvested(jnp.float32(420.0), jnp.int32(328), harvest))
+    # exactly where the state index is the last state of the last time bin
+    w = jnp.linspace(380.0, 430.0, 501)
+    for t in (320, 329, 340):
+        last = discretise.state_index(w, jnp.int32(t), grid) == grid.n_states - 1
+        np.testing.assert_array_equal(env.harvested(w, jnp.int32(t), harvest), last)
     with pytest.raises(ValueError, match="dw=0"):
         discretise.make(0, 7, 6.24, 400.0, 335)
     with pytest.raises(ValueError, match="dt=2.5"):
@@ -157,7 +165,32 @@ def test_a_step_under_the_window_is_the_step(timing):
         _, want, r_want, _, info_want = env.step(None, state, jnp.int32(2), params, cfg)
         for window in (env.window(params, jnp.int32(t)), env.window(timed, jnp.int32(t), time_axis=0)):
             chex.assert_shape(window.w_ref, (3,))
-            _, got, r_got, _, info_got = env.step(None, state._replace(t=jnp.int32(env.WINDOW_STEP)),
-                                                  jnp.int32(2), window, cfg)
+            _, got, r_got, _, info_got = env.step(None, state, jnp.int32(2), window, cfg)
             assert float(got.w) == float(want.w) and float(r_got) == float(r_want), t
+            assert int(got.t) == int(want.t) == t + 1
             assert float(info_got.error) == float(info_want.error) and float(info_got.T) == float(info_want.T)
+
+
+def test_the_env_owns_the_episode_end():
+    """fixed: terminated on the culture period's last step; last_bins: terminated at harvest,
+    truncated (not terminated) at the max_steps cap."""
+    cfg, params = _cage()
+    grid = discretise.make(10.0, 7, float(params.w0), 400.0, cfg.horizon)
+    step = lambda w, t, c, p: env.step(None, env.EnvState(jnp.float32(w), jnp.int32(t), jnp.float32(0)),  # noqa: E731
+                                       jnp.int32(0), p, c)
+    _, _, _, done, info = step(100.0, cfg.horizon - 2, cfg, params)
+    assert not bool(done) and not bool(info.terminated)
+    _, _, _, done, info = step(100.0, cfg.horizon - 1, cfg, params)
+    assert bool(done) and bool(info.terminated)
+    harvesting = cfg._replace(episode_end="last_bins", max_steps=cfg.horizon + 20)
+    p = env.with_harvest(params, discretise.harvest(grid))
+    _, _, _, done, info = step(100.0, cfg.horizon - 1, harvesting, p)  # culture period over, fish too small
+    assert not bool(done) and not bool(info.terminated)
+    _, _, _, done, info = step(450.0, cfg.horizon - 1, harvesting, p)  # harvested
+    assert bool(done) and bool(info.terminated)
+    _, _, _, done, info = step(100.0, cfg.horizon + 19, harvesting, p)  # the cap: truncated
+    assert bool(done) and not bool(info.terminated)
+    with pytest.raises(ValueError, match="unknown episode_end 'never'"):
+        env.check_config(cfg._replace(episode_end="never"))
+    with pytest.raises(ValueError, match="must be >= the culture period"):
+        env.check_config(harvesting._replace(max_steps=10))

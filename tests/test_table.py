@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import qlearning, table
+from aquajax import kernels, table
 
 S, R, A = 5, 3, 4
 
@@ -59,14 +59,14 @@ def test_per_state_arrays_and_greedy():
     assert greedy.shape == (S, R) and greedy[2, 1] == 0 and greedy[0, 0] == A - 1
 
 
-@pytest.mark.parametrize("n_actions", [2, 6, 11, 49, qlearning.REDUCE_FROM + 6])
+@pytest.mark.parametrize("n_actions", [2, 6, 11, 49, kernels.REDUCE_FROM + 6])
 def test_row_argmax_max_chains_and_reductions(n_actions):
     """The unrolled chains (below REDUCE_FROM) and XLA's reductions give numpy's argmax (first
     index among ties) and max, over any axis."""
     q = np.random.default_rng(n_actions).integers(0, 4, size=(5, 7, n_actions)).astype(np.float32)  # ties
     for axis in (-1, 0):
-        arg, best = qlearning.row_argmax_max(jnp.asarray(q), axis)
+        arg, best = kernels.row_argmax_max(jnp.asarray(q), axis)
         np.testing.assert_array_equal(arg, np.argmax(q, axis))
         np.testing.assert_array_equal(best, np.max(q, axis))
-        np.testing.assert_array_equal(qlearning.row_argmax(jnp.asarray(q), axis), np.argmax(q, axis))
-    np.testing.assert_array_equal(qlearning.row_max(jnp.asarray(q)), np.max(q, -1))
+        np.testing.assert_array_equal(kernels.row_argmax(jnp.asarray(q), axis), np.argmax(q, axis))
+    np.testing.assert_array_equal(kernels.row_max(jnp.asarray(q)), np.max(q, -1))

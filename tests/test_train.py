@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import discretise, env, forcing, growth, loop, qlearning, reference, train
+from aquajax import discretise, env, forcing, growth, loop, qlearning, reference, runner, train
 
 P = growth.preset("thailand")
 SHORT = reference.thailand(1, 57)  # 56 steps: fast, and long enough to cross time bins
@@ -96,9 +96,9 @@ def test_greedy_table_stays_the_tables_argmax(system):
     static, params = _setup(system=system, episodes=30)
     _, _, fn = train.make_train(static)
     state, _ = jax.jit(fn)(jax.random.split(jax.random.PRNGKey(3), 4), _batch(params, 4))
-    chex.assert_shape(state.greedy, (static.grid.n_states, 4))
-    np.testing.assert_array_equal(state.greedy, np.argmax(np.asarray(state.q), axis=-1))
-    assert np.ptp(np.asarray(state.greedy)) > 0  # training moved greedy actions off their start
+    chex.assert_shape(state.learner.greedy, (static.grid.n_states, 4))
+    np.testing.assert_array_equal(state.learner.greedy, np.argmax(np.asarray(state.learner.q), axis=-1))
+    assert np.ptp(np.asarray(state.learner.greedy)) > 0  # training moved greedy actions off their start
 
 
 def test_batched_shapes_and_determinism():
@@ -109,15 +109,15 @@ def test_batched_shapes_and_determinism():
     keys = jax.random.split(jax.random.PRNGKey(0), dims.R)
     batched = _batch(params, dims.R)
     state, log = jax.jit(fn)(keys, batched)
-    chex.assert_shape(state.q, (S, dims.R, A))
+    chex.assert_shape(state.learner.q, (S, dims.R, A))
     q = train.tables(state)
     chex.assert_shape(q, (dims.R, S, A))
     chex.assert_shape(state.policy, dims["SR"])
-    chex.assert_shape(state.greedy, (0, dims.R))  # several envs per run: no greedy table
+    assert state.learner._fields == ("q",)  # several envs per run: no greedy table
     chex.assert_shape([state.episode, state.stopped, state.unchanged], dims["R"])
     chex.assert_shape([log.policy_changes, log.final_weight], dims["NR"])
     again, _ = jax.jit(fn)(keys, batched)
-    np.testing.assert_array_equal(state.q, again.q)
+    np.testing.assert_array_equal(state.learner.q, again.learner.q)
     assert not np.allclose(q[0], q[1])  # different seeds, different tables
     # Runs of a batch are independent: run 2 alone gives the same table as in the batch.
     alone, _ = jax.jit(fn)(keys[2:3], _batch(params, 1))
@@ -133,8 +133,8 @@ def test_several_envs_average_duplicate_updates():
     key = jax.random.PRNGKey(3)[None]
     one, _ = jax.jit(train.make_train(static1)[2])(key, _batch(params, 1))
     two, _ = jax.jit(train.make_train(static2)[2])(key, _batch(params, 1))
-    np.testing.assert_allclose(two.q, one.q, rtol=1e-6, atol=1e-8)
-    assert np.count_nonzero(np.asarray(one.q)) > 0
+    np.testing.assert_allclose(two.learner.q, one.learner.q, rtol=1e-6, atol=1e-8)
+    assert np.count_nonzero(np.asarray(one.learner.q)) > 0
 
 
 def test_several_envs_differ_and_learn():
@@ -142,8 +142,8 @@ def test_several_envs_differ_and_learn():
     key = jax.random.PRNGKey(3)[None]
     state, log = jax.jit(train.make_train(static)[2])(key, _batch(params, 1))
     one, _ = jax.jit(train.make_train(static._replace(n_envs=1))[2])(key, _batch(params, 1))
-    visited = np.count_nonzero(np.asarray(state.q))
-    assert visited > np.count_nonzero(np.asarray(one.q))  # 8 explorers cover more of the table
+    visited = np.count_nonzero(np.asarray(state.learner.q))
+    assert visited > np.count_nonzero(np.asarray(one.learner.q))  # 8 explorers cover more of the table
 
 
 def test_no_retrace_across_hyperparameters():
@@ -164,7 +164,7 @@ def test_no_retrace_across_hyperparameters():
 def test_fit_stops_early_and_reports_episodes():
     static, params = _setup(patience=3, episodes=400, chunk=20)
     keys = jax.random.split(jax.random.PRNGKey(1), 4)
-    res = train.fit(static, _batch(params, 4), keys, progress=False)
+    res = runner.fit(static, _batch(params, 4), keys, progress=False)
     episodes = np.asarray(res.state.episode)
     assert np.all(np.asarray(res.state.stopped))
     assert np.all(episodes < 400) and np.all(episodes >= 3)
@@ -177,10 +177,11 @@ def test_fit_stops_early_and_reports_episodes():
 @pytest.mark.parametrize(
     "change, match",
     [
-        (dict(episode_end="forever"), "unknown episode_end"),
+        (dict(episode_end="forever"), "unknown train.episode_end 'forever'"),
         (dict(stop_on="weights"), "unknown train.stop_on 'weights'"),
-        (dict(n_envs=0), "n_envs=0"),
-        (dict(max_steps=10), "max_steps=10 must equal"),
+        (dict(n_envs=0), "train.envs_per_run=0 must be an integer >= 1"),
+        (dict(max_steps=10), "train.max_steps=10 must equal"),
+        (dict(learner="sarsa"), r"unknown learner 'sarsa'; allowed: \['q_learning'\]"),
     ],
 )
 def test_bad_static(change, match):
@@ -214,7 +215,7 @@ def test_env_steps_count_the_steps_taken():
     """last_bins episodes end early: the step count is the plain loop's, not episodes x max_steps."""
     static, params = _setup(episode_end="last_bins", max_steps=80, dw=5.0, timing="previous", episodes=60)
     key = jax.random.PRNGKey(7)
-    res = train.fit(static, _batch(params, 1), key[None], progress=False)
+    res = runner.fit(static, _batch(params, 1), key[None], progress=False)
     draws = lambda episode: np.asarray(train.episode_draws(key, episode, static.max_steps, 1))[:, 0]  # noqa: E731
     oracle = loop.run(static, params, draws=draws)
     assert int(res.env_steps[0]) == oracle.steps < 60 * 80
@@ -253,41 +254,41 @@ def test_results_do_not_depend_on_the_number_of_devices(kwargs):
     assert len(jax.devices()) == 2  # tests/conftest.py
     static, params = _setup(episodes=60, chunk=20, **kwargs)
     keys = jax.random.split(jax.random.PRNGKey(5), 3)
-    two = train.fit(static, _batch(params, 3), keys, progress=False)
-    one = train.fit(static, _batch(params, 3), keys, progress=False, devices=jax.devices()[:1])
-    np.testing.assert_array_equal(two.state.q, one.state.q)
+    two = runner.fit(static, _batch(params, 3), keys, progress=False)
+    one = runner.fit(static, _batch(params, 3), keys, progress=False, devices=jax.devices()[:1])
+    np.testing.assert_array_equal(two.state.learner.q, one.state.learner.q)
     np.testing.assert_array_equal(two.policy_changes, one.policy_changes)
     np.testing.assert_array_equal(two.env_steps, one.env_steps)
-    assert two.state.q.shape[1] == 3
+    assert two.state.learner.q.shape[1] == 3
 
 
 def test_stopped_runs_leave_the_batch_with_the_same_results(tmp_path, monkeypatch):
     """Compaction (stopped runs leave the working batch) changes no run's result, nor a resume."""
     sizes = []
-    working = train._Working
-    monkeypatch.setattr(train, "_Working", lambda state, params, live, devices: sizes.append(len(live))
+    working = runner._Working
+    monkeypatch.setattr(runner, "_Working", lambda state, params, live, devices: sizes.append(len(live))
                         or working(state, params, live, devices))
     static, params = _setup(episodes=300, chunk=10)
     batch = _batch(params, 5)
     batch = batch._replace(agent=batch.agent._replace(stop_patience=jnp.array([2.0, 3.0, 4.0, 8.0, 0.0])))
     keys = jax.random.split(jax.random.PRNGKey(3), 5)
-    masked = train.fit(static, batch, keys, progress=False, compact_from=0)
+    masked = runner.fit(static, batch, keys, progress=False, compact_from=0)
     assert sizes == [5]
-    compacted = train.fit(static, batch, keys, progress=False, compact_from=1)
+    compacted = runner.fit(static, batch, keys, progress=False, compact_from=1)
     assert sizes[:2] == [5, 5] and sizes[2:] == [2, 1]  # the batch shrank twice
     episodes = np.asarray(masked.state.episode)
     assert len(set(episodes.tolist())) >= 3 and episodes[-1] == 300  # runs stopped at different chunks
-    for name in train.TrainState._fields:
-        np.testing.assert_array_equal(getattr(compacted.state, name), getattr(masked.state, name), err_msg=name)
+    for a, b in zip(jax.tree_util.tree_leaves(compacted.state), jax.tree_util.tree_leaves(masked.state), strict=True):
+        np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(compacted.policy_changes, masked.policy_changes)
     np.testing.assert_array_equal(compacted.env_steps, masked.env_steps)
     # Interrupted once the batch has shrunk, then resumed: the same again.
     path, calls = tmp_path / "ckpt.npz", []
     stop = lambda: calls.append(1) or len(calls) == 12  # noqa: E731
-    with pytest.raises(train.Interrupted):
-        train.fit(static, batch, keys, progress=False, compact_from=1, checkpoint=path, should_stop=stop)
-    resumed = train.fit(static, batch, keys, progress=False, compact_from=1, checkpoint=path)
-    np.testing.assert_array_equal(resumed.state.q, masked.state.q)
+    with pytest.raises(runner.Interrupted):
+        runner.fit(static, batch, keys, progress=False, compact_from=1, checkpoint=path, should_stop=stop)
+    resumed = runner.fit(static, batch, keys, progress=False, compact_from=1, checkpoint=path)
+    np.testing.assert_array_equal(resumed.state.learner.q, masked.state.learner.q)
     np.testing.assert_array_equal(resumed.policy_changes, masked.policy_changes)
     np.testing.assert_array_equal(resumed.env_steps, masked.env_steps)
 
@@ -295,4 +296,4 @@ def test_stopped_runs_leave_the_batch_with_the_same_results(tmp_path, monkeypatc
 def test_bad_compaction_setting():
     static, params = _setup()
     with pytest.raises(ValueError, match="compact_from=-1 must be an integer >= 0"):
-        train.fit(static, _batch(params, 1), jax.random.PRNGKey(0)[None], progress=False, compact_from=-1)
+        runner.fit(static, _batch(params, 1), jax.random.PRNGKey(0)[None], progress=False, compact_from=-1)

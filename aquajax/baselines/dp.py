@@ -70,36 +70,34 @@ def table_model(
 ) -> TableModel:
     """Sample the model at representative points of every state (see the module docstring).
 
-    ``episode_end`` and ``max_steps`` are the trainer's: with "fixed" the step
-    into the end of the culture period is terminal; with "last_bins" reaching
-    the last time and weight bin is, and the ``max_steps`` cap is treated as terminal.
+    ``episode_end`` and ``max_steps`` are the trainer's, and the environment's episode end
+    (:func:`aquajax.env.episode_over`) decides which sampled steps are terminal: with "fixed"
+    the step into the end of the culture period; with "last_bins" the harvest on the grid's
+    last time and weight bin, and the ``max_steps`` cap (a finite horizon: no value beyond it).
     """
-    n_days = config.horizon if max_steps is None or episode_end == "fixed" else max_steps
+    config = config._replace(episode_end=episode_end, max_steps=0 if episode_end == "fixed" else max_steps or 0)
+    params = env.with_harvest(params, discretise.harvest(grid))
     frac = (jnp.arange(weights_per_bin) + 0.5) / weights_per_bin
     w = grid.w_min + (jnp.arange(grid.n_wbins)[:, None] + frac) * grid.dw  # (Wb, Kw)
     t = jnp.arange(grid.n_tbins)[:, None] * grid.dt + jnp.arange(grid.dt)  # (Tb, dt)
     w = jnp.broadcast_to(w[None, :, :, None], (grid.n_tbins, grid.n_wbins, weights_per_bin, grid.dt))
     t = jnp.broadcast_to(t[:, None, None, :], w.shape).astype(jnp.int32)
     w, t = w.reshape(grid.n_tbins, grid.n_wbins, -1), t.reshape(grid.n_tbins, grid.n_wbins, -1)
-    return _assemble(params, config, grid, w, t, n_days, episode_end)
+    return _assemble(params, config, grid, w, t)
 
 
-def _assemble(params, config, grid, w, t, n_days, episode_end) -> TableModel:
+def _assemble(params, config, grid, w, t) -> TableModel:
     """Step every sample (Tb, Wb, K) with every action and bin the outcomes."""
 
-    w_next, r = (jnp.moveaxis(x, -1, 2) for x in _all_actions(w, t, params, config))  # (Tb, Wb, A, K)
+    w_next, r, done = (jnp.moveaxis(x, -1, 2) for x in _all_actions(w, t, params, config))  # (Tb, Wb, A, K)
     t_next = jnp.broadcast_to(t[:, :, None, :] + 1, w_next.shape)
     tb = jnp.arange(grid.n_tbins)[:, None, None, None]
-    if episode_end == "fixed":
-        terminal = t_next >= config.horizon
-    else:
-        terminal = discretise.is_last_bins(w_next, t_next, grid) | (t_next >= n_days)
     return TableModel(
         reward=r,
         next_wbin=discretise.weight_bin(w_next, grid),
         same_tbin=discretise.time_bin(t_next, grid) == tb,
-        carry_on=1.0 - terminal.astype(jnp.float32),
-        weight=(t < n_days).astype(jnp.float32),
+        carry_on=1.0 - done.astype(jnp.float32),
+        weight=(t < config.episode_steps).astype(jnp.float32),
     )
 
 
@@ -194,23 +192,22 @@ def fine_grid(w_ref: Array, dw: float, low: float, high: float) -> Array:
 
 
 def _all_actions(w: Array, t: Array, params: env.EnvParams, config: env.EnvConfig):
-    """(weight after the step, reward) of every action, each (..., A), at weights ``w`` on days ``t``
-    (broadcast against ``w``)."""
+    """(weight after the step, reward, episode over) of every action, each (..., A), at weights
+    ``w`` on days ``t`` (broadcast against ``w``)."""
 
     def one(a):
         state = env.EnvState(w=w, t=jnp.broadcast_to(t, w.shape).astype(jnp.int32), feed=jnp.zeros_like(w))
-        _, nxt, r, _, _ = env.step(None, state, a, params, config)
-        return nxt.w, r
+        _, nxt, r, done, _ = env.step(None, state, a, params, config)
+        return nxt.w, r, done
 
-    w_next, r = jax.vmap(one, out_axes=-1)(jnp.arange(config.n_actions, dtype=jnp.int32))
-    return w_next, r
+    return jax.vmap(one, out_axes=-1)(jnp.arange(config.n_actions, dtype=jnp.int32))
 
 
 def solve_fine(params: env.EnvParams, config: env.EnvConfig, w_grid: Array) -> FineSolution:
     """Backward induction over the culture period on ``w_grid`` (see the module docstring)."""
 
     def day(v_next: Array, t: Array):
-        w_next, r = _all_actions(w_grid, t, params, config)
+        w_next, r, _ = _all_actions(w_grid, t, params, config)
         q = r + jnp.interp(w_next, w_grid, v_next)
         v = jnp.max(q, axis=-1)
         return v, v
@@ -226,7 +223,7 @@ def fine_rollout(solution: FineSolution, params: env.EnvParams, config: env.EnvC
     plant = params if plant is None else plant
 
     def decide(memory, state):
-        w_next, r = _all_actions(state.w, state.t, params, config)
+        w_next, r, _ = _all_actions(state.w, state.t, params, config)
         v_next = jnp.interp(w_next, solution.w_grid, solution.value[state.t + 1])
         action = jnp.argmax(r + v_next).astype(jnp.int32)
         f, T = env.controls(action, state, params, config)

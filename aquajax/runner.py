@@ -1,0 +1,470 @@
+"""Where runs train: the run axis of a batch, its parts over devices, and pinned processes.
+
+One module owns the run axis of a batch of runs (split, pad, select, join, compaction of
+stopped runs) and their placement. :func:`fit` trains a batch in jitted chunks of
+:func:`aquajax.train.make_train`, reporting progress and checkpointing between chunks:
+
+    result = runner.fit(static, params, keys)     # a FitResult: final state, logs, timings
+
+- **Devices**: the batch is cut into parts of at most :data:`PART_RUNS` runs over the local
+  devices (on a CPU the command lines make one per core, :mod:`aquajax.devices`), their chunks
+  dispatched asynchronously so that the devices work at once.
+- **Pinned processes** (``processes`` > 1, the commands' default on a multi-core CPU: see
+  :func:`process_count`): the runs are shared over that many processes of a
+  ``concurrent.futures.ProcessPoolExecutor``, each pinned to one core before JAX starts (one
+  device), each training its share with :func:`fit`, and joined. On a CPU, XLA runs the
+  trainer's step (a few dozen kernels of a few microseconds each) much faster in a process that
+  sees one core than in one that sees several (measured on this 2-core machine, 105 tank runs
+  of the paper's grid: one pinned process 5.2e6-5.4e6 env-steps/s, two side by side 5.4e6 each,
+  one process using both cores 4.0e6-8.7e6 for 210 runs).
+
+Runs are independent: a run's result does not depend on the devices, the parts or the
+processes it trains in (tested).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Callable
+from concurrent import futures
+from pathlib import Path
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from aquajax import checkpoint as ckpt
+from aquajax import devices as host
+from aquajax.train import TrainParams, TrainState, TrainStatic, make_train, run_axes, table_states
+
+Array = jax.Array
+log = logging.getLogger(__name__)
+ENV = "AQUAJAX_WORKERS"  # processes to train in; 1: train in this process
+
+
+def _map_runs(fn, tree, *rest):
+    """``fn(x, *others, axis)`` on every leaf, ``axis`` its run axis (a TrainState's
+    :func:`~aquajax.train.run_axes`, else 0)."""
+    if isinstance(tree, TrainState):
+        return jax.tree_util.tree_map(
+            lambda axis, *subs: jax.tree_util.tree_map(lambda *x: fn(*x, axis), *subs), run_axes(tree), tree, *rest)
+    return jax.tree_util.tree_map(lambda *x: fn(*x, 0), tree, *rest)
+
+
+def split_runs(tree, devices: list) -> list:
+    """``tree`` (a TrainState, or a pytree with a leading run axis) cut into one equal slice of
+    runs per device, each placed on its device. R must be a multiple of the number of devices."""
+    n = len(devices)
+
+    def part(i):
+        def cut(x, axis):
+            size = x.shape[axis] // n
+            return jax.device_put(jax.lax.slice_in_dim(x, i * size, (i + 1) * size, axis=axis), devices[i])
+        return _map_runs(cut, tree)
+
+    return [part(i) for i in range(n)]
+
+
+def join_runs(trees: list):
+    """The slices of :func:`split_runs` (or any states of the same structure) back in one, on the host."""
+    return _map_runs(lambda *xs: jnp.concatenate([np.asarray(x) for x in xs[:-1]], axis=xs[-1]), *trees)
+
+
+def pad_runs(tree, n: int):
+    """The first ``n`` runs of every leaf, or, for ``n`` above R, the last run repeated up to ``n``."""
+    def fit_to(x, axis):
+        have = x.shape[axis]
+        if n <= have:
+            return jax.lax.slice_in_dim(x, 0, n, axis=axis)
+        extra = jnp.repeat(jax.lax.slice_in_dim(x, have - 1, have, axis=axis), n - have, axis=axis)
+        return jnp.concatenate([x, extra], axis=axis)
+
+    return _map_runs(fit_to, tree)
+
+
+def select_runs(tree, rows):
+    """Runs ``rows`` (a slice or an index array) of a batch's state (or run-leading pytree)."""
+    return _map_runs(lambda x, axis: x[(slice(None),) * axis + (rows,)], tree)
+
+
+def place_runs(whole, rows, part):
+    """``whole`` with its runs ``rows`` replaced by those of ``part`` (same structure)."""
+    return _map_runs(lambda x, y, axis: x.at[(slice(None),) * axis + (rows,)].set(y), whole, part)
+
+
+class FitResult(NamedTuple):
+    state: TrainState  # the batch's final training state
+    policy_changes: np.ndarray  # (R, episodes run), -1 after a run stopped
+    seconds: float  # wall time of the chunks run in this call, compilation included
+    compile_seconds: float  # time of the first chunk beyond the steady per-chunk time
+    env_steps: np.ndarray  # (R,), int64, env steps each run learnt from (resumed runs: all of them)
+
+
+class Interrupted(Exception):
+    """Training stopped between two chunks on request; the checkpoint holds its state."""
+
+    def __init__(self, episodes: int, total: int, path: Path | None):
+        super().__init__(f"interrupted after {episodes}/{total} episodes")
+        self.episodes, self.total, self.path = episodes, total, path
+
+
+def _state_leaves(state: TrainState, changes: np.ndarray, steps: np.ndarray, chunks_done: int) -> dict:
+    """A checkpoint's arrays: the state's leaves by their path (``state.learner.q``, ...) and the logs."""
+    leaves = {_name(path): np.asarray(x) for path, x in jax.tree_util.tree_flatten_with_path(state)[0]}
+    leaves["policy_changes"] = changes
+    leaves["env_steps"] = steps
+    leaves["chunks_done"] = np.asarray(chunks_done)
+    return leaves
+
+
+def _name(path) -> str:
+    return "state." + ".".join(str(getattr(k, "name", getattr(k, "idx", k))) for k in path)
+
+
+def _restored(state: TrainState, leaves: dict) -> TrainState:
+    """``state``'s structure with the checkpoint's arrays."""
+    paths, treedef = jax.tree_util.tree_flatten_with_path(state)
+    return jax.tree_util.tree_unflatten(treedef, [jnp.asarray(leaves[_name(p)]) for p, _ in paths])
+
+
+class _Progress:
+    """Progress between chunks: a tqdm bar on a terminal, a log line every tenth of the run otherwise.
+
+    Its rate excludes the first chunk of the call (compilation)."""
+
+    def __init__(self, total: int, n_chunks: int, enabled: bool, start: int):
+        self.total, self.enabled, self.start = total, enabled, start
+        self.every = max(1, n_chunks // 10)
+        self.bar = None
+        if enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=start, unit="ep", desc="[aquajax] training", file=sys.stderr)
+        self.t_steady, self.steady_from, self.calls = None, start, 0
+
+    def update(self, done: int, stopped: int, runs: int, signal: Callable[[], str]) -> None:
+        """Report after a chunk; ``signal()`` (the learning signal) is computed only when shown."""
+        self.calls += 1
+        now = time.perf_counter()
+        if self.t_steady is None:  # first chunk of this call: compilation
+            self.t_steady, self.steady_from = now, done
+            rate = None
+        else:
+            rate = (done - self.steady_from) / max(now - self.t_steady, 1e-9)
+        if not self.enabled:
+            return
+        rate_text = "compiling" if rate is None else f"{rate:,.0f} episodes/s"
+        eta = "" if not rate else f", ETA {(self.total - done) / rate:.0f} s"
+        if self.bar is not None:
+            self.bar.n = done
+            self.bar.set_postfix_str(f"stopped {stopped}/{runs}, {rate_text}{eta}, {signal()}", refresh=True)
+        elif self.calls % self.every == 0 or done >= self.total or stopped == runs:
+            log.info("[aquajax] episodes %d/%d, stopped %d/%d, %s%s, %s",
+                     done, self.total, stopped, runs, rate_text, eta, signal())
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def fit(
+    static: TrainStatic,
+    params: TrainParams,
+    keys: Array,
+    progress: bool = True,
+    checkpoint: Path | None = None,
+    fingerprint: str = "",
+    should_stop: Callable[[], bool] | None = None,
+    probe: Callable[[TrainState], str] | None = None,
+    devices=None,
+    compact_from: int = 16,
+    processes: int = 1,
+) -> FitResult:
+    """Train a batch of runs in jitted chunks, reporting progress and checkpointing between chunks.
+
+    With ``processes`` > 1 the runs are shared over that many pinned processes
+    (:func:`fit_in_processes`; ``probe`` and ``devices`` are then not used).
+
+    Args:
+      static: shapes and loop settings.
+      params: hyperparameters with a leading run axis R on every leaf.
+      keys: (R,) PRNG keys, one per run.
+      progress: report episodes done, runs stopped, episodes/s (compilation excluded), ETA and
+        ``probe``'s learning signal (a bar on a terminal, log lines otherwise).
+      checkpoint: file to write the whole training state to after every chunk
+        (:mod:`aquajax.checkpoint`); if it exists, training resumes from it (it must carry
+        ``fingerprint`` and this batch's shapes).
+      fingerprint: identifies the configuration a checkpoint belongs to.
+      should_stop: polled after every chunk; True writes the checkpoint and raises
+        :class:`Interrupted` (e.g. on SIGINT/SIGTERM).
+      probe: a cheap learning signal of the state, e.g. the mean greedy MAPE.
+      devices: the devices the runs are split over (default: all local devices; on a CPU the
+        command lines make one per core, :mod:`aquajax.devices`). The batch is cut into equal
+        parts of at most :data:`PART_RUNS` runs, each device training as many (padded by
+        repeating its last run), their chunks dispatched asynchronously so that the devices
+        work at once; runs are independent, so results do not depend on the number of devices.
+      compact_from: once at most half the runs of a working batch of at least this many runs
+        still learn, the stopped ones leave it (the next chunk compiles for the smaller batch),
+        instead of stepping, masked, until the last run stops. 0: never. Results are the same.
+
+    Stops early once every run has met its stopping rule.
+    """
+    if processes > 1:
+        return fit_in_processes(static, params, keys, processes, progress, checkpoint, fingerprint, should_stop,
+                                compact_from)
+    n_runs = keys.shape[0]
+    n_entries = n_runs * table_states(static) * static.env.n_actions
+    if n_entries >= 2**31:
+        raise ValueError(
+            f"{n_runs} runs x {table_states(static)} states x {static.env.n_actions} actions = "
+            f"{n_entries} table entries exceed the int32 index range; train fewer runs per call"
+        )
+    if not (isinstance(compact_from, int) and compact_from >= 0):
+        raise ValueError(f"compact_from={compact_from!r} must be an integer >= 0 (0: never compact)")
+    devices = list(jax.local_devices() if devices is None else devices)
+    init, run_chunk, _ = make_train(static)
+    state = jax.jit(init)(keys, params)
+    changes, steps = np.full((n_runs, 0), -1, np.int32), np.zeros(n_runs, np.int64)
+    chunks_done = 0
+    expected = {k: list(np.shape(v)) for k, v in _state_leaves(state, changes, steps, 0).items() if k.startswith("state.")}
+    if checkpoint is not None and Path(checkpoint).is_file():
+        leaves, meta = ckpt.load(checkpoint)
+        ckpt.check_compatible(meta, fingerprint, expected, Path(checkpoint))
+        state = _restored(state, leaves)
+        changes, chunks_done = leaves["policy_changes"], int(leaves["chunks_done"])
+        steps = np.asarray(leaves["env_steps"], np.int64)
+        log.info("resuming from %s after %d episodes", checkpoint, int(np.asarray(state.episode).max()))
+    chunk = jax.jit(run_chunk, donate_argnums=0)
+    batch = _Working(state, params, np.flatnonzero(~np.asarray(state.stopped)), devices)
+    n_chunks = -(-static.episodes // static.chunk)
+    bar = _Progress(static.episodes, n_chunks, progress, int(np.asarray(state.episode).max()))
+    logs, t_start, first = [changes], time.perf_counter(), 0.0
+    try:
+        for i in range(chunks_done, n_chunks):
+            if batch.size == 0:
+                break
+            t0 = time.perf_counter()
+            log_chunk = batch.run(chunk)
+            logs.append(batch.per_run(log_chunk.policy_changes.T, n_runs, -1))  # (R, chunk)
+            steps = steps + batch.per_run(log_chunk.env_steps.astype(np.int64).sum(axis=0), n_runs, 0)
+            if i == chunks_done:
+                first = time.perf_counter() - t0
+            learning = ~batch.field("stopped")
+            # Compact once at most half of a working batch of >= compact_from runs still learns.
+            shrink = learning.any() and 0 < compact_from <= batch.size and 2 * int(learning.sum()) <= batch.size
+            if checkpoint is not None or probe is not None or shrink:
+                state = batch.merged(state)
+            if checkpoint is not None:
+                ckpt.save(checkpoint, _state_leaves(state, np.concatenate(logs, axis=1), steps, i + 1),
+                          {"fingerprint": fingerprint})
+            done = max(int(np.asarray(state.episode).max()), int(batch.field("episode").max()))
+            bar.update(done, n_runs - int(learning.sum()), n_runs,
+                       (lambda s=state: probe(s)) if probe else (lambda: ""))
+            if shrink:
+                batch = _Working(state, params, batch.live[learning], devices)
+            finished = i + 1 == n_chunks or not learning.any()
+            if should_stop is not None and should_stop() and not finished:
+                raise Interrupted(done, static.episodes, checkpoint)
+            if not learning.any():
+                break
+    finally:
+        bar.close()
+    seconds = time.perf_counter() - t_start
+    n_new = len(logs) - 1
+    steady = (seconds - first) / max(n_new - 1, 1)
+    compile_seconds = max(first - steady, 0.0) if n_new > 1 else first
+    state = batch.merged(state)
+    changes = np.concatenate(logs, axis=1)[:, : int(np.asarray(state.episode).max())]
+    return FitResult(state=state, policy_changes=changes, seconds=seconds, compile_seconds=compile_seconds,
+                     env_steps=steps)
+
+
+# Most runs one jitted chunk call trains: a larger batch is cut into parts of at most this many
+# runs, dispatched one after the other on each device. Measured with aquajax-bench on 2 devices
+# (cage_16384x1): 2.6e7-2.9e7 env-steps/s in parts of 2048 runs against 1.5e7-2.3e7 in one part
+# per device, whose tables' rows for one state no longer fit the caches together; pinned to one
+# core, 4096 cage runs (one env each): 1.82e7-1.87e7 in parts of 512 or 1024 runs, 1.6e7-1.66e7
+# in parts of 2048 (1024 tank runs: 9.7e6-1.0e7 in parts of 256, 512 or 1024).
+PART_RUNS = 1024
+
+
+def part_devices(n_runs: int, devices: list) -> list:
+    """The device of each part a batch of ``n_runs`` is cut into: every device in turn, as many
+    times as parts of at most :data:`PART_RUNS` runs need."""
+    rounds = max(1, -(-n_runs // (PART_RUNS * len(devices))))
+    return [d for _ in range(rounds) for d in devices]
+
+
+class _Working:
+    """The runs of a batch that :func:`fit` still trains, cut into parts over the devices
+    (:func:`part_devices`).
+
+    ``live`` are their indices in the batch; the parts hold them first, then the last
+    one repeated up to a multiple of the number of parts.
+    """
+
+    def __init__(self, state: TrainState, params: TrainParams, live: np.ndarray, devices: list):
+        self.live, self.size = live, len(live)
+        devices = part_devices(self.size, devices)
+        padded = -(-self.size // len(devices)) * len(devices)
+        if self.size:
+            pick = jnp.asarray(live)
+            self.parts = split_runs(pad_runs(select_runs(state, pick), padded), devices)
+            self.params = split_runs(pad_runs(jax.tree_util.tree_map(lambda x: x[pick], params), padded), devices)
+
+    def run(self, chunk) -> EpisodeLog:
+        """One chunk on every device at once; the log's leaves (chunk, padded runs), on the host."""
+        out = [chunk(s, p) for s, p in zip(self.parts, self.params, strict=True)]
+        self.parts = [s for s, _ in out]
+        return jax.tree_util.tree_map(lambda *x: np.concatenate(x, axis=1), *[lg for _, lg in out])
+
+    def field(self, name: str) -> np.ndarray:
+        """One (live,) field of the working runs, on the host."""
+        return np.concatenate([np.asarray(getattr(p, name)) for p in self.parts])[: self.size]
+
+    def per_run(self, values: np.ndarray, n_runs: int, fill) -> np.ndarray:
+        """``values`` of the working runs (padded runs first axis) at their places in the whole batch."""
+        out = np.full((n_runs,) + values.shape[1:], fill, values.dtype)
+        out[self.live] = values[: self.size]
+        return out
+
+    def merged(self, state: TrainState) -> TrainState:
+        """``state`` of the whole batch with the working runs' rows replaced by theirs."""
+        if not self.size:
+            return state
+        return place_runs(state, jnp.asarray(self.live), select_runs(join_runs(self.parts), slice(0, self.size)))
+
+
+def process_count(n_runs: int) -> int:
+    """Pinned processes the commands train ``n_runs`` runs in: ``$AQUAJAX_WORKERS`` if set, else
+    one per host device a command line makes (:func:`aquajax.devices.host_device_count`: one per
+    core, or ``$AQUAJAX_HOST_DEVICES``); at most one per run; 1 (this process) off a CPU or
+    without ``os.sched_setaffinity``."""
+    value = os.environ.get(ENV)
+    if value is not None and (not value.isdigit() or int(value) < 1):
+        raise ValueError(f"{ENV}={value!r} must be a whole number >= 1")
+    if not hasattr(os, "sched_setaffinity") or jax.default_backend() != "cpu":
+        return 1
+    wanted = int(value) if value is not None else host.host_device_count()
+    return max(1, min(wanted, n_runs))
+
+
+def shares(n_runs: int, n: int) -> list[np.ndarray]:
+    """The runs of each of ``n`` processes: run r to process r mod ``n`` (balances runs that stop early)."""
+    return [np.arange(i, n_runs, n) for i in range(n)]
+
+
+def share_checkpoint(path: Path, i: int, n: int) -> Path:
+    """The checkpoint file of share ``i`` of ``n`` beside ``path``."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.share{i}of{n}{path.suffix}")
+
+
+_STOP = None  # in a pinned process: its pool's stop event (set by the parent's should_stop)
+_BARRIER = None  # in a pinned process: its pool's barrier (:func:`together`)
+
+
+def _pin(cores, stop, barrier, cache_dir: str | None) -> None:
+    """A pinned process's initializer: one core, one host device, before JAX starts computing."""
+    global _STOP, _BARRIER
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
+    os.sched_setaffinity(0, {cores.get()})
+    os.environ[host.ENV] = "1"
+    flags = [f for f in os.environ.get("XLA_FLAGS", "").split() if not f.startswith(host.FLAG)]
+    os.environ["XLA_FLAGS"] = " ".join(flags)
+    if cache_dir:
+        jax.config.update("jax_compilation_cache_dir", cache_dir)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    logging.getLogger("jax._src.xla_bridge").setLevel(logging.WARNING)
+    _STOP, _BARRIER = stop, barrier
+
+
+@contextlib.contextmanager
+def pinned(processes: int):
+    """A ``concurrent.futures.ProcessPoolExecutor`` of ``processes`` spawned processes, each pinned
+    to one core (cycling through the cores this process may use) with one host device; yields
+    (pool, stop event). Submit at most ``processes`` calls, so that each runs in its own process
+    (:func:`together` needs it). On an error the stop event is set and the pool waits for its
+    calls, which stop after their current chunk."""
+    context = multiprocessing.get_context("spawn")
+    cores, stop, barrier = context.Queue(), context.Event(), context.Barrier(processes)
+    cpus = sorted(os.sched_getaffinity(0))
+    for i in range(processes):
+        cores.put(cpus[i % len(cpus)])
+    pool = futures.ProcessPoolExecutor(processes, mp_context=context, initializer=_pin,
+                                       initargs=(cores, stop, barrier, jax.config.jax_compilation_cache_dir))
+    try:
+        yield pool, stop
+    except BaseException:
+        stop.set()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def together() -> None:
+    """In a call of a :func:`pinned` pool: wait until every process of the pool is here (e.g. to
+    start timing at once)."""
+    _BARRIER.wait()
+
+
+def _fit_share(static, params, keys, progress, checkpoint, fingerprint, compact_from):
+    """Train one share in a pinned process; its FitResult on the host (numpy), or the episodes
+    done if the parent asked to stop."""
+    params, keys = jax.tree_util.tree_map(jnp.asarray, (params, keys))
+    try:
+        result = fit(static, params, keys, progress=progress, checkpoint=checkpoint, fingerprint=fingerprint,
+                     should_stop=_STOP.is_set, compact_from=compact_from)
+    except Interrupted as stopped:
+        return stopped.episodes
+    return jax.tree_util.tree_map(np.asarray, result)
+
+
+def fit_in_processes(static: TrainStatic, params: TrainParams, keys: Array, processes: int, progress: bool = True,
+                     checkpoint: Path | None = None, fingerprint: str = "", should_stop=None,
+                     compact_from: int = 16) -> FitResult:
+    """:func:`fit` of the batch, its runs shared over ``processes`` pinned processes
+    (``concurrent.futures.ProcessPoolExecutor``, spawned). Each share checkpoints to its own
+    file (:func:`share_checkpoint`, removed once training is complete) and resumes from it;
+    ``should_stop`` is polled while they train and stops them all after their current chunk.
+    The progress shown is the first share's. ``seconds`` is the wall time of the whole call
+    (starting the processes included), ``compile_seconds`` the largest of the shares'."""
+    n_runs = keys.shape[0]
+    runs = shares(n_runs, processes)
+    host_tree = jax.tree_util.tree_map(np.asarray, (params, keys))
+    paths = [None if checkpoint is None else share_checkpoint(checkpoint, i, processes) for i in range(processes)]
+    log.info("[aquajax] training %d runs in %d processes, one per core", n_runs, processes)
+    t0 = time.perf_counter()
+    with pinned(processes) as (pool, stop):
+        jobs = [pool.submit(_fit_share, static, *jax.tree_util.tree_map(lambda x, r=rows: x[r], host_tree),
+                            progress and i == 0, paths[i], f"{fingerprint} share {i} of {processes}", compact_from)
+                for i, rows in enumerate(runs)]
+        while futures.wait(jobs, timeout=0.2).not_done:
+            if should_stop is not None and should_stop():
+                stop.set()
+        parts = [job.result() for job in jobs]
+    if any(isinstance(part, int) for part in parts):
+        raise Interrupted(max(p for p in parts if isinstance(p, int)), static.episodes, checkpoint)
+    for path in paths:
+        if path is not None:
+            path.unlink(missing_ok=True)
+    return _join(parts, runs, time.perf_counter() - t0)
+
+
+def _join(parts: list[FitResult], runs: list[np.ndarray], seconds: float) -> FitResult:
+    """One FitResult of the whole batch from the shares' (``runs[i]``: the batch rows of share i)."""
+    back = np.argsort(np.concatenate(runs))  # for each batch row, its row in the shares joined
+    episodes = max(p.policy_changes.shape[1] for p in parts)
+    changes = np.concatenate([np.pad(p.policy_changes, ((0, 0), (0, episodes - p.policy_changes.shape[1])),
+                                     constant_values=-1) for p in parts])[back]
+    return FitResult(state=select_runs(join_runs([p.state for p in parts]), back), policy_changes=changes,
+                     seconds=seconds, compile_seconds=max(p.compile_seconds for p in parts),
+                     env_steps=np.concatenate([p.env_steps for p in parts])[back])
