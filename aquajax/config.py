@@ -1,10 +1,14 @@
 """Resolve a Hydra/OmegaConf configuration, once and outside jit, into typed settings.
 
-:func:`resolve` validates every value (one-line ``ValueError`` naming it) and
-returns a :class:`Setup`: the reference trajectory, the static trainer settings
-and the numeric parameters of one run. :func:`batch` expands a setup over its
-hyperparameter grid and seeds into the leading run axis the trainer maps over.
-No DictConfig enters jit.
+The configuration's keys, types and ranges are :mod:`aquajax.schema`'s. :func:`compose`
+composes it as ``aquajax-train`` would (its overrides checked first, :func:`check_overrides`);
+:func:`resolve` checks every value (one-line ``ValueError`` naming the key as the user types
+it), then what needs the model (water within the growth preset's domain, the tank's
+temperatures, the episode length), and returns a :class:`Setup`: the reference trajectory, the
+static trainer settings and the numeric parameters of one run. :func:`batch` expands a setup
+over its hyperparameter grid and seeds into the leading run axis the trainer maps over.
+:func:`sweep_jobs` expands a Hydra sweep into its jobs as ``aquajax-train -m`` would. No
+DictConfig enters jit.
 """
 
 from __future__ import annotations
@@ -20,27 +24,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import discretise, env, forcing, growth, reference, rewards, train
+from aquajax import discretise, env, forcing, growth, reference, rewards, schema, train
 from aquajax.baselines import control, farm, suite
 
 # Warnings of resolve() (values accepted under system.allow_out_of_range, a tank's ignored forcing
 # temperature, a reference above discretise.w_max): one line each, on the "aquajax.config" logger.
 log = logging.getLogger(__name__)
 
-# Grid keys that are numeric pytree leaves (one compilation for the whole grid).
-GRID_KEYS = {
-    "agent.alpha": ("agent", "alpha"),
-    "agent.gamma": ("agent", "gamma"),
-    "agent.eps0": ("agent", "eps0"),
-    "agent.t_eps": ("agent", "t_eps"),
-    "agent.q_init": ("agent", "q_init"),
-    "agent.q_init_max_feed": ("agent", "q_init_max_feed"),
-    "train.stop_patience": ("agent", "stop_patience"),
-    "reward.lam": ("env", "lam"),
-    "reward.kind": ("env", "reward_weights"),  # values are reward names: l2, l2_l1, l1
-    "system.step_days": ("env", "step_days"),
-    # and "growth.<field>" for every GrowthParams field, e.g. growth.rho (disturbed coefficients)
-}
+# Grid keys that are numeric pytree leaves (one compilation for the whole grid): key -> (group, field)
+# of train.TrainParams, the schema's fields marked grid= (reward.kind's values are reward names), and
+# "growth.<field>" for every GrowthParams field, e.g. growth.rho (disturbed coefficients).
+GRID_KEYS = schema.grid_keys()
 
 
 def _is_grid_key(key: str) -> bool:
@@ -62,6 +56,7 @@ class Setup(NamedTuple):
     stocking: int = 1000  # fish per cage or tank (system.stocking), a whole number >= 1
     train_disturbance: Any = None  # disturbance.Scenario each env of a run draws its cage from, or None
     train_disturbance_seed: int = 0  # seed of those draws (seed i of the batch: fold_in(key, i))
+    learner: str = "q_learning"  # the learner's name (learner.name, one of aquajax.learners.NAMES)
 
 
 def conf_dir() -> Path:
@@ -72,13 +67,132 @@ def conf_dir() -> Path:
     return path
 
 
+def names() -> dict[str, tuple[str, ...]]:
+    """The names the schema's keys may take, from the modules that own them (:mod:`aquajax.schema`)."""
+    from aquajax import learners  # the learners' registry (its modules build on the trainer's pieces)
+
+    return {"system": env.SYSTEMS, "integrator": growth.INTEGRATORS, "reward": rewards.REWARDS,
+            "timing": rewards.TIMINGS, "growth_preset": tuple(growth.PRESETS),
+            "growth_param": growth.GrowthParams._fields, "episode_end": train.EPISODE_ENDS,
+            "stop_on": train.STOP_ON, "baseline": suite.NAMES, "learner": tuple(learners.NAMES)}
+
+
 def compose(overrides: Sequence[str] = ()) -> Any:
     """The configuration ``aquajax-train`` would use with these overrides (a DictConfig)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
+    check_overrides(overrides, sweeps=False)
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         return hydra_compose(config_name="config", overrides=list(overrides))
+
+
+def groups() -> dict[str, list[str]]:
+    """The config groups (conf/'s folders but hydra/, e.g. system, mdp, learner) and their options."""
+    return {d.name: sorted(p.stem for p in d.glob("*.yaml")) for d in sorted(conf_dir().iterdir())
+            if d.is_dir() and d.name != "hydra"}
+
+
+def _check_choice(override, options: list[str]) -> None:
+    for value in _values(override):
+        if str(value) not in options:
+            key = override.get_key_element().lstrip("+")
+            raise ValueError(f"{key}={value!r} is unknown; allowed: {options} (conf/{override.key_or_group}/)")
+
+
+def _values(override) -> list:
+    """The values an override gives its key: one, or each of a sweep's (a,b / range() / choice())."""
+    from hydra.core.override_parser.types import Override
+
+    if override.is_discrete_sweep():
+        values = list(override.sweep_iterator(transformer=Override._convert_value))
+    elif override.is_sweep_override():  # interval(): no values to enumerate
+        return []
+    else:
+        values = [override.value()]
+    return [v for v in values if not (isinstance(v, str) and "${" in v)]  # interpolations: once composed
+
+
+def parse_overrides(overrides: Sequence[str]) -> list:
+    """Hydra's own parse of command-line overrides (``hydra.core.override_parser``)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    return OverridesParser.create().parse_overrides(list(overrides))
+
+
+def check_overrides(overrides: Sequence[str], sweeps: bool = True) -> None:
+    """Check each override of a setting (each value of a sweep) against the schema, before Hydra
+    composes it: one ``ValueError`` line naming the key as typed, the value and what is allowed
+    (Hydra's own error would take several lines, and OmegaConf takes yes/on/3 for true).
+
+    A config group's choice (``system=tank``) must be one of its files; ``hydra.*`` is Hydra's
+    to check, and so is the syntax: an override Hydra cannot parse is left for it to report. ``sweeps=False``: a sweep
+    is an error (where one configuration is composed)."""
+    try:
+        parsed = parse_overrides(overrides)
+    except Exception:  # Hydra's parser says what is wrong when it composes
+        return
+    options, known = groups(), names()
+    for override in parsed:
+        key = override.key_or_group
+        if override.is_delete() or override.is_hydra_override() or "/" in key or override.package:
+            continue
+        if override.is_sweep_override() and not sweeps:
+            raise ValueError(f"{override.input_line} is a sweep: give one value here (sweeps are for "
+                             f"aquajax-train -m or an experiment's hydra.sweeper.params)")
+        if key in options:
+            _check_choice(override, options[key])
+            continue
+        for value in _values(override):
+            try:
+                schema.check_key(key, value, known)
+            except KeyError as err:
+                raise ValueError(err.args[0]) from None
+
+
+def check_command_line(argv: Sequence[str]) -> None:
+    """:func:`check_overrides` on the overrides of an ``aquajax-train`` command line (Hydra's
+    arguments, sweeps included); arguments Hydra would refuse are left for it to report."""
+    from hydra._internal.utils import get_args_parser
+
+    try:
+        args, _ = get_args_parser().parse_known_args(list(argv))
+    except SystemExit:
+        return
+    check_overrides(args.overrides)
+
+
+def sweep_jobs(params: Mapping[str, Any], overrides: Sequence[str]) -> list[list[str]]:
+    """Every job of a sweep, as ``aquajax-train -m`` (Hydra's basic sweeper) expands it: the
+    cartesian product of ``params`` (``hydra.sweeper.params``: key -> ``a,b``, ``range(...)``,
+    ``choice(...)``) and of any sweep in ``overrides``, whose values of a key replace those of
+    ``params``. Each job is ``overrides`` (one value each) then the swept keys' values."""
+    parsed = parse_overrides([f"{k}={v}" for k, v in params.items()] + list(overrides))
+    choices: dict[str, list[str]] = {}
+    for override in parsed:
+        key = override.get_key_element()
+        if override.is_discrete_sweep():
+            choices[key] = [f"{key}={v}" for v in override.sweep_string_iterator()]
+        elif override.is_sweep_override():
+            raise ValueError(f"{override.input_line}: an interval sweeps no values a job can take")
+        else:
+            choices[key] = [override.input_line]
+    given = [o.get_key_element() for o in parsed[len(params):]]
+    order = list(dict.fromkeys(given + list(choices)))
+    return [list(job) for job in itertools.product(*(choices[k] for k in order))]
+
+
+def scenario(name: str, values: Mapping[str, Any] | None = None):
+    """The disturbance scenario ``name`` as ``aquajax-train disturbance=<name>`` composes it, with
+    ``values`` (field -> value) replaced, checked (:func:`aquajax.disturbance.from_config`)."""
+    from omegaconf import OmegaConf
+
+    from aquajax import disturbance
+
+    if name not in disturbance.NAMES:
+        raise ValueError(f"disturbance={name!r} is unknown; allowed: {list(disturbance.NAMES)}")
+    section = OmegaConf.to_container(compose([f"disturbance={name}"]).disturbance, resolve=True)
+    return disturbance.from_config(dict(section, **(values or {})))
 
 
 def _to_dict(cfg: Any) -> dict:
@@ -88,25 +202,6 @@ def _to_dict(cfg: Any) -> dict:
     if isinstance(cfg, DictConfig):
         return OmegaConf.to_container(cfg, resolve=True)
     return dict(cfg)
-
-
-def _number(section: str, key: str, value: Any, integer: bool = False) -> float | int:
-    name = f"{section}.{key}" if section else key
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name}={value!r} must be a number")
-    if not math.isfinite(value):
-        raise ValueError(f"{name}={value!r} must be finite")
-    if integer:
-        if float(value) != int(value):
-            raise ValueError(f"{name}={value!r} must be a whole number")
-        return int(value)
-    return float(value)
-
-
-def _flag(section: str, key: str, value: Any) -> bool:
-    if not isinstance(value, bool):
-        raise ValueError(f"{section}.{key}={value!r} must be true or false")
-    return value
 
 
 def input_path(path: str | Path) -> str:
@@ -129,58 +224,64 @@ def input_path(path: str | Path) -> str:
 
 
 def load_reference(cfg: Mapping) -> reference.Reference:
-    ref = cfg.get("reference", {}) or {}
-    if ref.get("path"):
+    """The reference trajectory of a checked configuration (:func:`aquajax.schema.check`)."""
+    ref = cfg["reference"]
+    if ref["path"]:
         return reference.load_csv(input_path(ref["path"]))
-    first = _number("reference", "first_day", ref.get("first_day", 1), integer=True)
-    last = _number("reference", "last_day", ref.get("last_day", 336), integer=True)
-    return reference.thailand(first, last)
+    try:
+        return reference.thailand(ref["first_day"], ref["last_day"])
+    except ValueError as err:
+        raise ValueError(f"reference.first_day={ref['first_day']}, reference.last_day={ref['last_day']}: "
+                         f"{err}") from None
 
 
-def _environment(sysc: dict, rewardc: dict, g: growth.GrowthParams, ref: reference.Reference):
-    """The env's static config and numeric parameters from the system and reward sections."""
+def _growth(cfg: Mapping) -> growth.GrowthParams:
+    """The growth preset's coefficients with ``growth.overrides``; an unusable model names them."""
+    overrides = cfg["growth"]["overrides"]
+    try:
+        return growth.preset(cfg["growth"]["preset"], **overrides)
+    except ValueError as err:
+        given = ", ".join(f"growth.overrides.{k}={v:g}" for k, v in overrides.items())
+        raise ValueError(f"{err} ({given})" if given else str(err)) from None
+
+
+def _tank_temperatures(sysc: Mapping, g: growth.GrowthParams) -> np.ndarray:
+    low, high = sysc["temp_min"], sysc["temp_max"]
+    if low < g.Tmin or high > g.Tmax:
+        raise ValueError(f"system.temp_min={low:g}, system.temp_max={high:g}: the temperature grid lies outside "
+                         f"the growth preset's [Tmin, Tmax] = [{g.Tmin:g}, {g.Tmax:g}] C")
+    return env.temperature_grid(sysc["n_temp"], low, high, g)
+
+
+def _water(sysc: Mapping, ref: reference.Reference) -> forcing.Forcing:
+    """Temperature, DO and UIA on every day of the culture period: the forcing file's, or constant."""
     horizon = ref.n_steps
-    kind = sysc["kind"]
-    if kind not in env.SYSTEMS:
-        raise ValueError(f"system.kind={kind!r} is unknown; allowed: {list(env.SYSTEMS)}")
-    n_feed = _number("system", "n_feed", sysc["n_feed"], integer=True)
-    feeds = env.feed_grid(n_feed, _number("system", "feed_min", sysc["feed_min"]),
-                          _number("system", "feed_max", sysc["feed_max"]))
-    if kind == "tank":
-        n_temp = _number("system", "n_temp", sysc["n_temp"], integer=True)
-        temps = env.temperature_grid(
-            n_temp, _number("system", "temp_min", sysc["temp_min"]),
-            _number("system", "temp_max", sysc["temp_max"]), g,
-        )
-    else:
-        n_temp, temps = 1, None
-    if sysc.get("forcing_path"):
-        path = input_path(sysc["forcing_path"])
-        water = forcing.load_csv(path, int(ref.day[0]), horizon + 1, temperature=kind == "cage")
-        columns = forcing.columns(path)
-        if kind == "tank" and "temperature" in columns:
-            used = ", ".join(f"{c} from its {c} column" if c in columns else f"{c} the non-limiting {d:g} mg/l"
-                             for c, d in (("DO", forcing.DEFAULT_DO), ("UIA", forcing.DEFAULT_UIA)))
-            log.warning(f"system.forcing_path {path!r}: its temperature column is ignored for a tank (the "
-                        f"temperature is an action, within system.temp_min..temp_max); water used: {used}")
-    else:
-        water = forcing.constant(
-            horizon + 1,
-            T=_number("system", "temperature", sysc["temperature"]),
-            DO=_number("system", "DO", sysc["DO"]),
-            UIA=_number("system", "UIA", sysc["UIA"]),
-        )
+    if not sysc["forcing_path"]:
+        return forcing.constant(horizon + 1, T=sysc["temperature"], DO=sysc["DO"], UIA=sysc["UIA"])
+    kind, path = sysc["kind"], input_path(sysc["forcing_path"])
+    water = forcing.load_csv(path, int(ref.day[0]), horizon + 1, temperature=kind == "cage")
+    columns = forcing.columns(path)
+    if kind == "tank" and "temperature" in columns:
+        used = ", ".join(f"{c} from its {c} column" if c in columns else f"{c} the non-limiting {d:g} mg/l"
+                         for c, d in (("DO", forcing.DEFAULT_DO), ("UIA", forcing.DEFAULT_UIA)))
+        log.warning(f"system.forcing_path {path!r}: its temperature column is ignored for a tank (the "
+                    f"temperature is an action, within system.temp_min..temp_max); water used: {used}")
+    return water
+
+
+def _environment(cfg: Mapping, g: growth.GrowthParams, ref: reference.Reference):
+    """The env's static config and numeric parameters from the system and reward sections."""
+    sysc, rewardc = cfg["system"], cfg["reward"]
+    tank = sysc["kind"] == "tank"
     env_cfg = env.EnvConfig(
-        system=kind, n_feed=n_feed, n_temp=n_temp, horizon=horizon,
-        reward_timing=rewardc.get("timing", "current"),
-        substeps=_number("system", "substeps", sysc.get("substeps", 1), integer=True),
-        integrator=sysc.get("integrator", "euler"),
+        system=sysc["kind"], n_feed=sysc["n_feed"], n_temp=sysc["n_temp"] if tank else 1, horizon=ref.n_steps,
+        reward_timing=rewardc["timing"], substeps=sysc["substeps"], integrator=sysc["integrator"],
     )
     env.check_config(env_cfg)
     env_params = env.make_params(
-        g, ref.weight, water, feeds, temps, reward=rewardc["kind"],
-        lam=_number("reward", "lam", rewardc["lam"]),
-        step_days=_number("system", "step_days", sysc.get("step_days", 1.0)),
+        g, ref.weight, _water(sysc, ref), env.feed_grid(sysc["n_feed"], sysc["feed_min"], sysc["feed_max"]),
+        _tank_temperatures(sysc, g) if tank else None, reward=rewardc["kind"], lam=rewardc["lam"],
+        step_days=sysc["step_days"],
     )
     return env_cfg, env_params
 
@@ -226,159 +327,136 @@ def _water_problems(sysc: Mapping, water: forcing.Forcing, g: growth.GrowthParam
     return problems
 
 
+def _farm_table(o: Mapping) -> tuple[np.ndarray, np.ndarray]:
+    upper = farm.CHART_UPPER_G if o["farm_upper_g"] is None else o["farm_upper_g"]
+    percent = farm.CHART_PERCENT if o["farm_percent"] is None else o["farm_percent"]
+    try:
+        return farm.check_table(upper, percent)
+    except ValueError as err:
+        raise ValueError(f"baseline_options.farm_upper_g={o['farm_upper_g']!r}, baseline_options.farm_percent="
+                         f"{o['farm_percent']!r} (null: the built-in chart's): {err}") from None
+
+
 def _baselines(cfg: Mapping) -> suite.Options:
-    """Baseline names (``baselines``) and settings (``baseline_options``), validated."""
-    names = cfg.get("baselines", list(suite.NAMES))
-    if names is None:
-        names = []
-    if isinstance(names, str) or not isinstance(names, (list, tuple)):
-        raise ValueError(f"baselines={names!r} must be a list, e.g. [oracle, dp] or [] for none")
-    o = cfg.get("baseline_options") or {}
-    d = suite.Options()
-
-    def num(key, default, integer=False):
-        return _number("baseline_options", key, o.get(key, default), integer=integer)
-
-    fine_range = o.get("fine_range", d.fine_range)
-    if not isinstance(fine_range, (list, tuple)) or len(fine_range) != 2:
-        raise ValueError(f"baseline_options.fine_range={fine_range!r} must be a pair [low, high]")
-    upper, percent = o.get("farm_upper_g"), o.get("farm_percent")
-    upper = farm.CHART_UPPER_G if upper is None else upper
-    percent = farm.CHART_PERCENT if percent is None else percent
-    upper, percent = farm.check_table(upper, percent)
-    temperature = o.get("tank_temperature")
+    """Baseline names (``baselines``) and settings (``baseline_options``) of a checked configuration."""
+    o = cfg["baseline_options"]
+    upper, percent = _farm_table(o)
     options = suite.Options(
-        names=tuple(str(n) for n in names),
-        solver=control.SolverOptions(num("max_iter", d.solver.max_iter, True), num("tol", d.solver.tol),
-                                     num("restarts", d.solver.restarts, True)),
-        mpc_window=num("mpc_window", d.mpc_window, True),
-        mpc_solver=control.SolverOptions(num("mpc_max_iter", d.mpc_solver.max_iter, True),
-                                         num("mpc_tol", d.mpc_solver.tol), 1),
-        dp_weights_per_bin=num("dp_weights_per_bin", d.dp_weights_per_bin, True),
-        dp_tol=num("dp_tol", d.dp_tol),
-        search_sweeps=num("search_sweeps", d.search_sweeps, True),
-        fine_dw=num("fine_dw", d.fine_dw),
-        fine_range=tuple(_number("baseline_options", "fine_range", float(x)) for x in fine_range),
-        farm_upper_g=tuple(float(x) for x in upper),
-        farm_percent=tuple(float(x) for x in percent),
-        tank_temperature=None if temperature is None else _number("baseline_options", "tank_temperature",
-                                                                   temperature),
+        names=tuple(cfg["baselines"] or ()),
+        solver=control.SolverOptions(o["max_iter"], o["tol"], o["restarts"]),
+        mpc_window=o["mpc_window"],
+        mpc_solver=control.SolverOptions(o["mpc_max_iter"], o["mpc_tol"], 1),
+        dp_weights_per_bin=o["dp_weights_per_bin"], dp_tol=o["dp_tol"], search_sweeps=o["search_sweeps"],
+        fine_dw=o["fine_dw"], fine_range=tuple(o["fine_range"]),
+        farm_upper_g=tuple(float(x) for x in upper), farm_percent=tuple(float(x) for x in percent),
+        tank_temperature=o["tank_temperature"],
     )
     suite.check_options(options)
     return options
 
 
-def _training_scenario(cfg: Mapping):
-    """The scenario each env's cage is drawn from (the ``disturbance`` section) when
-    ``train.disturbance`` is true, else None."""
-    from aquajax import disturbance
-
-    flag = (cfg.get("train") or {}).get("disturbance")
-    if flag is None or not _flag("train", "disturbance", flag):  # None: a run directory of an older aquajax
-        return None
-    return disturbance.from_config(cfg.get("disturbance"))
-
-
-def resolve(cfg: Any) -> Setup:
-    """Typed, validated settings from a configuration (DictConfig or nested dict)."""
-    cfg = _to_dict(cfg)
-    agentc, disc, trainc, rewardc = (cfg[k] for k in ("agent", "discretise", "train", "reward"))
-    g = growth.preset(cfg["growth"]["preset"], **(cfg["growth"].get("overrides") or {}))
-    ref = load_reference(cfg)
-    horizon = ref.n_steps
-    env_cfg, env_params = _environment(cfg["system"], rewardc, g, ref)
-
-    sysc = cfg["system"]
-    allow_out_of_range = _flag("system", "allow_out_of_range", sysc.get("allow_out_of_range", False))
-    stocking = _number("system", "stocking", sysc.get("stocking", 1000), integer=True)
-    if stocking < 1:
-        raise ValueError(f"system.stocking={stocking} must be a whole number >= 1 (fish per cage or tank)")
-
-    w_min = ref.w0 if disc.get("w_min") is None else _number("discretise", "w_min", disc["w_min"])
-    w_max = _number("discretise", "w_max", disc["w_max"])
-    grid = discretise.make(
-        _number("discretise", "dw", disc["dw"]),
-        _number("discretise", "dt", disc["dt"], integer=True),
-        w_min, w_max, horizon,
-    )
+def _weight_grid(cfg: Mapping, ref: reference.Reference) -> discretise.Discretiser:
+    """The learner's (weight bin, time bin) grid; a warning if the reference outgrows it."""
+    d = cfg["discretise"]
+    w_min, w_max = ref.w0 if d["w_min"] is None else d["w_min"], d["w_max"]
+    if not w_min < w_max:
+        raise ValueError(f"discretise.w_max={w_max:g} g must be above the reference's stocking weight "
+                         f"{w_min:g} g (discretise.w_min=null: the weight grid starts there)")
+    grid = discretise.make(d["dw"], d["dt"], w_min, w_max, ref.n_steps)
     if float(np.max(ref.weight)) > w_max:
         top = grid.w_min + (grid.n_wbins - 1) * grid.dw
         log.warning(f"reference reaches {float(np.max(ref.weight)):.1f} g above discretise.w_max={w_max:g} g: "
                     f"fish above {top:.1f} g share the top weight bin")
+    return grid
 
-    episode_end = trainc.get("episode_end", "fixed")
-    max_steps = trainc.get("max_steps")
-    max_steps = horizon if max_steps is None else _number("train", "max_steps", max_steps, integer=True)
-    patience = _number("train", "stop_patience", trainc.get("stop_patience", 1), integer=True)
-    if patience < 0:
-        raise ValueError(f"train.stop_patience={patience} must be >= 0")
-    per_state = trainc.get("stop_patience_per_state")
-    if per_state is not None:
-        patience = math.ceil(_number("train", "stop_patience_per_state", per_state) * grid.n_states)
+
+def _max_steps(trainc: Mapping, horizon: int) -> int:
+    """Steps per episode: the culture period (``fixed``), at least it (``last_bins``)."""
+    steps, end = trainc["max_steps"], trainc["episode_end"]
+    if steps is None:
+        return horizon
+    if end == "fixed" and steps != horizon:
+        raise ValueError(f"train.max_steps={steps} must equal the culture period ({horizon} steps) when "
+                         f"train.episode_end=fixed (null: the culture period)")
+    if end == "last_bins" and steps < horizon:
+        raise ValueError(f"train.max_steps={steps} must be >= the culture period ({horizon} steps) when "
+                         f"train.episode_end=last_bins")
+    return steps
+
+
+def _static(cfg: Mapping, env_cfg: env.EnvConfig, grid: discretise.Discretiser) -> train.TrainStatic:
+    t = cfg["train"]
     static = train.TrainStatic(
-        env=env_cfg, grid=grid,
-        n_envs=_number("train", "envs_per_run", trainc.get("envs_per_run", 1), integer=True),
-        episodes=_number("train", "episodes", trainc["episodes"], integer=True),
-        chunk=_number("train", "chunk", trainc.get("chunk", 250), integer=True),
-        episode_end=episode_end, max_steps=max_steps, stop_on=trainc.get("stop_on", "table"),
-        per_env_systems=trainc.get("disturbance", False) is True,
+        env=env_cfg, grid=grid, n_envs=t["envs_per_run"], episodes=t["episodes"],
+        chunk=min(t["chunk"], t["episodes"]), episode_end=t["episode_end"],
+        max_steps=_max_steps(t, env_cfg.horizon), stop_on=t["stop_on"], per_env_systems=t["disturbance"],
+        learner=cfg["learner"]["name"],
     )
-    static = static._replace(chunk=min(static.chunk, static.episodes))
     train.check_static(static)
+    return static
 
-    agent = train.AgentParams(
-        **{k: jnp.float32(_number("agent", k, agentc[k])) for k in train.AgentParams._fields
-           if k != "stop_patience"},
-        stop_patience=jnp.float32(patience),
-    )
+
+def _agent(cfg: Mapping, grid: discretise.Discretiser) -> train.AgentParams:
+    """The learner's hyperparameters; ``train.stop_patience_per_state`` scales with the states."""
+    patience, per_state = cfg["train"]["stop_patience"], cfg["train"]["stop_patience_per_state"]
+    if per_state is not None:
+        patience = math.ceil(per_state * grid.n_states)
+    agent = train.AgentParams(**{k: jnp.float32(cfg["agent"][k]) for k in train.AgentParams._fields
+                                 if k != "stop_patience"}, stop_patience=jnp.float32(patience))
     train.check_agent(agent)
+    return agent
 
-    grid_cfg = {str(k): v for k, v in (cfg.get("grid") or {}).items()}
-    for key, values in grid_cfg.items():
-        if not _is_grid_key(key):
-            raise ValueError(
-                f"grid key {key!r} is not a numeric hyperparameter; allowed: {sorted(GRID_KEYS)} or growth.<field>"
-            )
-        if not isinstance(values, (list, tuple)) or not values:
-            raise ValueError(f"grid.{key}={values!r} must be a non-empty list")
-        if key == "reward.kind":
-            for v in values:
-                rewards.weights(v)  # raises on an unknown name
-            grid_cfg[key] = [str(v) for v in values]
-        else:
-            grid_cfg[key] = [float(_number("grid", key, v)) for v in values]
-    seeds = _number("train", "seeds", trainc.get("seeds", 1), integer=True)
-    if seeds < 1:
-        raise ValueError(f"train.seeds={seeds} must be >= 1")
-    setup = Setup(
-        experiment=cfg.get("experiment"), mdp=cfg.get("mdp_name"), reward=rewardc["kind"], reference=ref,
-        static=static, params=train.TrainParams(env_params, agent), grid=grid_cfg, seeds=seeds,
-        seed=_number("", "seed", cfg.get("seed", 0), integer=True),
-        harvest_at_last_bins=_flag("evaluate", "harvest_at_last_bins",
-                                   (cfg.get("evaluate") or {}).get("harvest_at_last_bins", False)),
-        baselines=_baselines(cfg),
-        stocking=stocking,
-        train_disturbance=_training_scenario(cfg),
-        train_disturbance_seed=_number("train", "disturbance_seed", trainc.get("disturbance_seed", 0), integer=True),
-    )
+
+def _grid(cfg: Mapping) -> dict[str, list]:
+    """The grid's values (checked by the schema): reward names, or numbers as floats."""
+    return {k: [str(v) for v in vs] if k == "reward.kind" else [float(v) for v in vs]
+            for k, vs in cfg["grid"].items()}
+
+
+def _check_points(setup: Setup, cfg: Mapping, g: growth.GrowthParams) -> None:
+    """The growth model and the water at every grid point, before anything is compiled; water outside
+    the model's domain is an error unless ``system.allow_out_of_range`` (then a warning)."""
     out_of_range = {}  # message -> None, in order (a grid over growth.* may repeat one)
-    for point in grid_points(setup):  # validate every grid point before compiling
-        p = apply_point(setup.params, point)
-        train.check_agent(p.agent)
-        growth.validate(growth.GrowthParams(*(float(x) for x in p.env.growth)))
-        if not float(p.env.lam) >= 0:
-            raise ValueError(f"reward.lam={float(p.env.lam)} must be >= 0")
-        if not float(p.env.step_days) > 0:
-            raise ValueError(f"system.step_days={float(p.env.step_days)} must be > 0")
+    for point in grid_points(setup):
         coefficients = {k[7:]: float(v) for k, v in point.items() if k.startswith("growth.")}
         at = (" (grid point " + ", ".join(f"growth.{k}={v:g}" for k, v in coefficients.items()) + ")"
               if coefficients else "")
-        for problem in _water_problems(sysc, env_params.forcing, g._replace(**coefficients), ref.day):
+        try:
+            growth.validate(g._replace(**coefficients))
+        except ValueError as err:
+            raise ValueError(f"{err}{at}") from None
+        for problem in _water_problems(cfg["system"], setup.params.env.forcing, g._replace(**coefficients),
+                                       setup.reference.day):
             out_of_range[problem + at] = None
     for problem in out_of_range:
-        if not allow_out_of_range:
+        if not cfg["system"]["allow_out_of_range"]:
             raise ValueError(f"{problem}; set system.allow_out_of_range=true to run it anyway")
         log.warning(f"{problem}; accepted (system.allow_out_of_range=true)")
+
+
+def resolve(cfg: Any) -> Setup:
+    """Typed, validated settings from a configuration (DictConfig or nested dict).
+
+    Every value is checked against the schema first (:func:`aquajax.schema.check`; keys left
+    out take their defaults), then what needs the model, the reference or a file."""
+    from aquajax import disturbance
+
+    cfg = schema.check(_to_dict(cfg), names())
+    scenario = disturbance.from_config(cfg["disturbance"])
+    g = _growth(cfg)
+    ref = load_reference(cfg)
+    env_cfg, env_params = _environment(cfg, g, ref)
+    grid = _weight_grid(cfg, ref)
+    t = cfg["train"]
+    setup = Setup(
+        experiment=cfg["experiment"], mdp=cfg["mdp_name"], reward=cfg["reward"]["kind"], reference=ref,
+        static=_static(cfg, env_cfg, grid), params=train.TrainParams(env_params, _agent(cfg, grid)),
+        grid=_grid(cfg), seeds=t["seeds"], seed=cfg["seed"],
+        harvest_at_last_bins=cfg["evaluate"]["harvest_at_last_bins"], baselines=_baselines(cfg),
+        stocking=cfg["system"]["stocking"], train_disturbance=scenario if t["disturbance"] else None,
+        train_disturbance_seed=t["disturbance_seed"], learner=cfg["learner"]["name"],
+    )
+    _check_points(setup, cfg, g)
     return setup
 
 
@@ -449,7 +527,7 @@ def describe(setup: Setup) -> dict[str, Any]:
     """A JSON-ready summary of the resolved settings (for outputs and reports)."""
     s = setup.static
     return {
-        "experiment": setup.experiment, "mdp": setup.mdp,
+        "experiment": setup.experiment, "mdp": setup.mdp, "learner": setup.learner,
         "system": s.env.system, "reward": setup.reward, "reward_timing": s.env.reward_timing,
         "n_actions": s.env.n_actions, "horizon_steps": s.env.horizon,
         "n_states": s.grid.n_states, "n_wbins": s.grid.n_wbins, "n_tbins": s.grid.n_tbins,

@@ -1,11 +1,15 @@
 # aquajax default configuration: the paper's cage experiment (section 5, Tables 1-3).
 # Every choice the paper leaves open is a named value here; see README "Where each choice lives".
+# The schema (aquajax/schema.py, stored in Hydra's ConfigStore as base_config) types every key below
+# and says what it allows: a key it lacks, or a value of the wrong type, fails when the config is composed.
 defaults:
-  - _self_                 # first, so that the groups below (and mdp) override these values
+  - base_config            # the schema, first: everything below is composed onto its typed fields
+  - _self_                 # then these values, so that the groups below (and mdp) override them
   - system: cage
   - growth: thailand
   - reward: l2
   - disturbance: none
+  - learner: q_learning    # the tabular learner (conf/learner/<name>.yaml, aquajax/learners/<name>.py)
   - mdp: tuned             # tuned | tracking | literal | authors_code: see README "Reproducing the paper"
 
 experiment: null           # name of the experiment (set by conf/experiment/*.yaml)
@@ -19,6 +23,9 @@ reference:
   first_day: 1             # built-in curve: first and last culture day (paper: 1..336)
   last_day: 336
 
+# The learner is a config group: learner=q_learning (the default, the paper's Algorithm 1) picks
+# conf/learner/q_learning.yaml, whose learner.name is a learner of aquajax/learners/. Its
+# hyperparameters are these:
 agent:
   alpha: 0.1               # learning rate (Table 1)
   gamma: 0.8               # discount factor (Table 1)
@@ -43,8 +50,8 @@ train:
   episode_end: fixed       # fixed culture period, or last_bins (authors' code: last time and weight bin)
   max_steps: null          # steps per episode; null = the culture period (required to exceed it for last_bins)
   stop_patience: 1         # stop a run after this many consecutive episodes with an unchanged greedy policy (Algorithm 1: 1; 0 = never)
-  stop_patience_per_state: null
-  stop_on: table           # what must stay unchanged: the greedy action of every state (table) or the greedy feeding plan over the culture period (plan)  # if set, patience = ceil(value * number of states) (authors' code: 0.7 cages, 1.2 tanks)
+  stop_patience_per_state: null  # if set, patience = ceil(value * number of states) (authors' code: 0.7 cages, 1.2 tanks)
+  stop_on: table           # what must stay unchanged: the greedy action of every state (table) or the greedy feeding plan over the culture period (plan)
 
 # Numeric hyperparameter grid trained in the same compiled call as the seeds, e.g.
 #   grid: {agent.alpha: [0.1, 0.5], agent.gamma: [0.5, 1.0]}
@@ -117,7 +124,7 @@ hydra:
       ${hydra.help.header}
       Config groups (choose one with group=option):
       $APP_CONFIG_GROUPS
-      Main settings: seed, resume, overwrite, reference.*, system.*, growth.*, reward.*, mdp,
+      Main settings: seed, resume, overwrite, reference.*, system.*, growth.*, reward.*, learner, mdp,
       discretise.*, agent.*, train.*, grid, baselines, baseline_options.*, evaluate.*, output.*
 
       ${hydra.help.footer}

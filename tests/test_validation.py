@@ -38,7 +38,7 @@ def _warnings(caplog):
         (["system.UIA=2"], r"system.UIA=2.0 mg/l must be < the growth preset's UIAmax = 1.4 mg/l"),
         (["+grid={growth.Tmin: [25, 29.8]}", "+growth.overrides.Topt=30.5"],
          r"system.temperature=29.7 C is outside .* \(grid point growth.Tmin=29.8\)"),
-        (["system.stocking=0"], r"system.stocking=0 must be a whole number >= 1"),
+        (["system.stocking=0"], r"system.stocking=0 is out of range; allowed: a whole number >= 1"),
         (["system.stocking=2.5"], r"system.stocking=2.5 must be a whole number"),
         (["system.allow_out_of_range=maybe"], r"system.allow_out_of_range='maybe' must be true or false"),
     ],
@@ -152,6 +152,7 @@ def _cli(args, cwd):
     return commands.run("aquajax.cli", args, cwd)
 
 
+@pytest.mark.e2e
 def test_cli_out_of_range_fails_in_one_line(tmp_path):
     out = tmp_path / "bad"
     proc = _cli(["system.temperature=20", "baselines=[]", f"hydra.run.dir={out}"], cwd=tmp_path)
@@ -161,6 +162,7 @@ def test_cli_out_of_range_fails_in_one_line(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.e2e
 def test_relative_reference_path_with_job_chdir(tmp_path):
     (tmp_path / "ref.csv").write_text("day,weight\n0,6\n30,40\n60,90\n")
     out = tmp_path / "run"
@@ -170,3 +172,106 @@ def test_relative_reference_path_with_job_chdir(tmp_path):
     payload = json.loads((out / "metrics.json").read_text())
     assert Path(payload["settings"]["reference"]).resolve() == (tmp_path / "ref.csv").resolve()
     assert len(payload["mape"]["per_seed"]) == 2
+
+
+# Every error names the key as the user typed it, the value and what is allowed, in one line, and
+# comes from the schema's check before anything is built or compiled (aquajax/schema.py).
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (["train.envs_per_run=0"],  # was "train.n_envs=0 must be an integer >= 1" (the trainer's name)
+         "train.envs_per_run=0 is out of range; allowed: a whole number >= 1 (envs feeding one table)"),
+        (["system.n_feed=1"],  # was "feeding grid needs >= 2 levels, got 1" (no key)
+         "system.n_feed=1 is out of range; allowed: a whole number >= 2 (the feeding grid needs >= 2 levels)"),
+        (["train.episodes=abc"], "train.episodes='abc' must be a whole number"),
+        (["train.episodes=1.5e3"], "train.episodes=1500.0 must be a whole number"),
+        (["agent.alpha='0.5'"], "agent.alpha='0.5' must be a finite number"),
+        (["agent.t_eps=0"], "agent.t_eps=0.0 is out of range; allowed: > 0 episodes"),
+        (["reward.lam=-1"], "reward.lam=-1.0 is out of range; allowed: >= 0"),
+        (["system.step_days=0"], "system.step_days=0.0 is out of range; allowed: > 0 (days of growth per decision)"),
+        (["train.disturbance=yes"], "train.disturbance='yes' must be true or false"),
+        (["output.figures=1"], "output.figures=1 must be true or false"),
+        (["train.episode_end=never"], "train.episode_end='never' is unknown; allowed: ['fixed', 'last_bins']"),
+        (["system.integrator=heun"], "system.integrator='heun' is unknown; allowed: ['euler', 'rk4']"),
+        (["learner.name=sarsa"], "learner.name='sarsa' is unknown; allowed: ['q_learning']"),
+        (["learner=sarsa"], "learner='sarsa' is unknown; allowed: ['q_learning'] (conf/learner/)"),
+        (["mdp=tunned"], "mdp='tunned' is unknown; allowed: ['authors_code', 'literal', 'tracking', 'tuned'] "
+                         "(conf/mdp/)"),
+        (["+grid={train.stop_patience: [10, 2.5]}"], "grid.train.stop_patience=2.5 must be a whole number"),
+        (["+grid={agent.gamma: [0.5, 1.5]}"], "grid.agent.gamma=1.5 is out of range; allowed: [0, 1]"),
+        (["+grid={reward.kind: [l2, l3]}"], "grid.reward.kind='l3' is unknown; allowed: ['l2', 'l2_l1', 'l1']"),
+        (["+grid={agent.alpha: 0.1}"], "grid.agent.alpha=0.1 must be a non-empty list"),
+        (["system=tank", "system.n_temp=1"],
+         "system.n_temp=1 is out of range for system.kind='tank'; allowed: a whole number >= 2 "
+         "(the temperature grid needs >= 2 levels)"),
+        (["system=tank", "system.temp_max=35"],
+         "system.temp_min=29.6, system.temp_max=35: the temperature grid lies outside the growth preset's "
+         "[Tmin, Tmax] = [27.64, 31.76] C"),
+        (["train.max_steps=10"], "train.max_steps=10 must equal the culture period (335 steps) when "
+                                 "train.episode_end=fixed (null: the culture period)"),
+        (["+growth.overrides.rho=2.5"], "photoperiod factor rho=2.5 must be in [0, 2] (growth.overrides.rho=2.5)"),
+        (["+growth.overrides.rho=x"], "growth.overrides.rho='x' must be a finite number"),
+        (["discretise.w_min=500"], "discretise.w_min=500.0 must be < discretise.w_max=450.0 (g)"),
+        (["baselines=[dp,dp]"], "baselines=['dp', 'dp'] lists a baseline twice"),
+        (["baseline_options.fine_range=[1.2,1.5]"], "baseline_options.fine_range=[1.2, 1.5] is out of range; "
+                                                    "allowed: a pair [low, high] with 0 < low < 1 < high"),
+        (["train.seeds=2,3"], "train.seeds=2,3 is a sweep: give one value here (sweeps are for aquajax-train -m "
+                              "or an experiment's hydra.sweeper.params)"),
+    ],
+)
+def test_each_error_names_the_key_as_typed(overrides, message):
+    with pytest.raises(ValueError) as err:
+        _resolve(overrides)
+    assert str(err.value) == message
+
+
+@pytest.mark.parametrize(
+    "override, start",
+    [
+        ("train.envs=2", "train.envs is not a setting; train has ['episodes', 'seeds', 'envs_per_run', "),
+        ("+growth.overrides.rh=1", "growth.overrides.rh is not a growth parameter; allowed: ['m', 'n', "),
+        ("+grid={discretise.dw: [10, 15]}", "grid key 'discretise.dw' is not a numeric hyperparameter; allowed: "),
+        ("system.kind=pond", "system.kind='pond' is unknown; allowed: ['cage', 'tank']"),
+    ],
+)
+def test_unknown_keys_and_names_fail_in_one_line(override, start):
+    with pytest.raises(ValueError) as err:
+        _resolve([override])
+    assert str(err.value).startswith(start) and "\n" not in str(err.value)
+
+
+def test_a_plain_dict_is_checked_the_same_way():
+    """robustness resolves a run's saved config.yaml: a plain dict, checked by the same schema."""
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.to_container(config.compose(TINY), resolve=True)
+    assert config.resolve(cfg).static.n_envs == 1
+    with pytest.raises(ValueError, match=r"^train.envs_per_run=0 is out of range"):
+        config.resolve(dict(cfg, train=dict(cfg["train"], envs_per_run=0)))
+    with pytest.raises(ValueError, match=r"^train.disturbance='yes' must be true or false$"):
+        config.resolve(dict(cfg, train=dict(cfg["train"], disturbance="yes")))
+    old = {k: v for k, v in cfg.items() if k not in ("learner", "disturbance")}  # a run of an older aquajax
+    assert config.resolve(old).learner == "q_learning"
+
+
+def test_a_sweep_is_checked_value_by_value_before_it_starts():
+    config.check_overrides(["agent.alpha=0.1,0.5", "train.seeds=range(1,4)", "reward=l2,l1"])
+    with pytest.raises(ValueError, match=r"^agent.alpha=2.0 is out of range; allowed: \(0, 1\]$"):
+        config.check_overrides(["agent.alpha=0.1,2"])
+    with pytest.raises(ValueError, match=r"^train.seeds=0 is out of range; allowed: a whole number >= 1$"):
+        config.check_overrides(["train.seeds=range(0,3)"])
+    with pytest.raises(ValueError, match=r"^reward='l3' is unknown"):
+        config.check_overrides(["reward=choice(l2,l3)"])
+    config.check_command_line(["-m", "hydra/launcher=joblib_2cores", "agent.alpha=0.1,0.5", "--cfg", "job"])
+    with pytest.raises(ValueError, match=r"^agent.gamma=3.0 is out of range"):
+        config.check_command_line(["-m", "agent.gamma=0.5,3"])
+
+
+@pytest.mark.e2e
+def test_cli_type_error_fails_in_one_line_before_hydra(tmp_path):
+    out = tmp_path / "bad"
+    for args in (["train.envs_per_run=0"], ["train.episodes=abc"], ["-m", "agent.alpha=0.1,2"]):
+        proc = _cli([*args, f"hydra.run.dir={out}", f"hydra.sweep.dir={out}"], cwd=tmp_path)
+        assert proc.returncode == 2, proc.stderr
+        assert proc.stderr.startswith("aquajax-train: error: ") and len(proc.stderr.strip().splitlines()) == 1
+        assert not out.exists()
