@@ -41,7 +41,7 @@ import numpy as np
 
 from aquajax import checkpoint as ckpt
 from aquajax import devices as host
-from aquajax.train import TrainParams, TrainState, TrainStatic, make_train, run_axes, table_states
+from aquajax.train import EpisodeLog, TrainParams, TrainState, TrainStatic, make_train, run_axes, table_states
 
 Array = jax.Array
 log = logging.getLogger(__name__)
@@ -219,27 +219,10 @@ def fit(
         return fit_in_processes(static, params, keys, processes, progress, checkpoint, fingerprint, should_stop,
                                 compact_from)
     n_runs = keys.shape[0]
-    n_entries = n_runs * table_states(static) * static.env.n_actions
-    if n_entries >= 2**31:
-        raise ValueError(
-            f"{n_runs} runs x {table_states(static)} states x {static.env.n_actions} actions = "
-            f"{n_entries} table entries exceed the int32 index range; train fewer runs per call"
-        )
-    if not (isinstance(compact_from, int) and compact_from >= 0):
-        raise ValueError(f"compact_from={compact_from!r} must be an integer >= 0 (0: never compact)")
+    _check_batch(static, n_runs, compact_from)
     devices = list(jax.local_devices() if devices is None else devices)
     init, run_chunk, _ = make_train(static)
-    state = jax.jit(init)(keys, params)
-    changes, steps = np.full((n_runs, 0), -1, np.int32), np.zeros(n_runs, np.int64)
-    chunks_done = 0
-    expected = {k: list(np.shape(v)) for k, v in _state_leaves(state, changes, steps, 0).items() if k.startswith("state.")}
-    if checkpoint is not None and Path(checkpoint).is_file():
-        leaves, meta = ckpt.load(checkpoint)
-        ckpt.check_compatible(meta, fingerprint, expected, Path(checkpoint))
-        state = _restored(state, leaves)
-        changes, chunks_done = leaves["policy_changes"], int(leaves["chunks_done"])
-        steps = np.asarray(leaves["env_steps"], np.int64)
-        log.info("resuming from %s after %d episodes", checkpoint, int(np.asarray(state.episode).max()))
+    state, changes, steps, chunks_done = _resume(jax.jit(init)(keys, params), checkpoint, fingerprint)
     chunk = jax.jit(run_chunk, donate_argnums=0)
     batch = _Working(state, params, np.flatnonzero(~np.asarray(state.stopped)), devices)
     n_chunks = -(-static.episodes // static.chunk)
@@ -264,22 +247,51 @@ def fit(
                 ckpt.save(checkpoint, _state_leaves(state, np.concatenate(logs, axis=1), steps, i + 1),
                           {"fingerprint": fingerprint})
             done = max(int(np.asarray(state.episode).max()), int(batch.field("episode").max()))
-            bar.update(done, n_runs - int(learning.sum()), n_runs,
-                       (lambda s=state: probe(s)) if probe else (lambda: ""))
+            bar.update(done, n_runs - int(learning.sum()), n_runs, (lambda s=state: probe(s)) if probe else str)
             if shrink:
                 batch = _Working(state, params, batch.live[learning], devices)
-            finished = i + 1 == n_chunks or not learning.any()
-            if should_stop is not None and should_stop() and not finished:
+            if should_stop is not None and learning.any() and i + 1 < n_chunks and should_stop():
                 raise Interrupted(done, static.episodes, checkpoint)
             if not learning.any():
                 break
     finally:
         bar.close()
-    seconds = time.perf_counter() - t_start
+    return _result(batch.merged(state), logs, steps, time.perf_counter() - t_start, first)
+
+
+def _check_batch(static: TrainStatic, n_runs: int, compact_from: int) -> None:
+    """Raise ValueError (one line) on a batch :func:`fit` cannot train."""
+    n_entries = n_runs * table_states(static) * static.env.n_actions
+    if n_entries >= 2**31:
+        raise ValueError(
+            f"{n_runs} runs x {table_states(static)} states x {static.env.n_actions} actions = "
+            f"{n_entries} table entries exceed the int32 index range; train fewer runs per call"
+        )
+    if not (isinstance(compact_from, int) and compact_from >= 0):
+        raise ValueError(f"compact_from={compact_from!r} must be an integer >= 0 (0: never compact)")
+
+
+def _resume(state: TrainState, checkpoint: Path | None, fingerprint: str):
+    """(state, policy changes (R, episodes), env steps (R,), chunks done): ``state`` afresh, or
+    the checkpoint's if there is one (it must carry ``fingerprint`` and this batch's shapes)."""
+    n_runs = state.episode.shape[0]
+    changes, steps = np.full((n_runs, 0), -1, np.int32), np.zeros(n_runs, np.int64)
+    if checkpoint is None or not Path(checkpoint).is_file():
+        return state, changes, steps, 0
+    expected = {k: list(np.shape(v)) for k, v in _state_leaves(state, changes, steps, 0).items()
+                if k.startswith("state.")}
+    leaves, meta = ckpt.load(checkpoint)
+    ckpt.check_compatible(meta, fingerprint, expected, Path(checkpoint))
+    state = _restored(state, leaves)
+    log.info("resuming from %s after %d episodes", checkpoint, int(np.asarray(state.episode).max()))
+    return state, leaves["policy_changes"], np.asarray(leaves["env_steps"], np.int64), int(leaves["chunks_done"])
+
+
+def _result(state: TrainState, logs: list, steps: np.ndarray, seconds: float, first: float) -> FitResult:
+    """The FitResult of a call whose chunks took ``seconds``, the first of them ``first``."""
     n_new = len(logs) - 1
     steady = (seconds - first) / max(n_new - 1, 1)
     compile_seconds = max(first - steady, 0.0) if n_new > 1 else first
-    state = batch.merged(state)
     changes = np.concatenate(logs, axis=1)[:, : int(np.asarray(state.episode).max())]
     return FitResult(state=state, policy_changes=changes, seconds=seconds, compile_seconds=compile_seconds,
                      env_steps=steps)
@@ -425,7 +437,7 @@ def _fit_share(static, params, keys, progress, checkpoint, fingerprint, compact_
                      should_stop=_STOP.is_set, compact_from=compact_from)
     except Interrupted as stopped:
         return stopped.episodes
-    return jax.tree_util.tree_map(np.asarray, result)
+    return result._replace(state=jax.tree_util.tree_map(np.asarray, result.state))
 
 
 def fit_in_processes(static: TrainStatic, params: TrainParams, keys: Array, processes: int, progress: bool = True,
@@ -441,7 +453,8 @@ def fit_in_processes(static: TrainStatic, params: TrainParams, keys: Array, proc
     runs = shares(n_runs, processes)
     host_tree = jax.tree_util.tree_map(np.asarray, (params, keys))
     paths = [None if checkpoint is None else share_checkpoint(checkpoint, i, processes) for i in range(processes)]
-    log.info("[aquajax] training %d runs in %d processes, one per core", n_runs, processes)
+    log.info("[aquajax] training %d runs in %d processes, one per core (progress: the first one's share)",
+             n_runs, processes)
     t0 = time.perf_counter()
     with pinned(processes) as (pool, stop):
         jobs = [pool.submit(_fit_share, static, *jax.tree_util.tree_map(lambda x, r=rows: x[r], host_tree),
@@ -466,5 +479,5 @@ def _join(parts: list[FitResult], runs: list[np.ndarray], seconds: float) -> Fit
     changes = np.concatenate([np.pad(p.policy_changes, ((0, 0), (0, episodes - p.policy_changes.shape[1])),
                                      constant_values=-1) for p in parts])[back]
     return FitResult(state=select_runs(join_runs([p.state for p in parts]), back), policy_changes=changes,
-                     seconds=seconds, compile_seconds=max(p.compile_seconds for p in parts),
+                     seconds=seconds, compile_seconds=float(max(p.compile_seconds for p in parts)),
                      env_steps=np.concatenate([p.env_steps for p in parts])[back])
