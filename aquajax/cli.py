@@ -4,7 +4,7 @@
     aquajax-train system=tank train.episodes=30000
     aquajax-train -m agent.alpha=0.1,0.5 reward=l2,l1
 
-Outputs go to the Hydra run directory (see README, "Outputs"). A run directory
+Outputs go to the Hydra run directory (see docs/outputs.md). A run directory
 holds the results of one configuration only: ``run.json`` records its
 fingerprint, a directory holding another configuration's results is refused
 (``overwrite=true`` clears it first), and ``resume=true`` continues a killed

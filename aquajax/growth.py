@@ -55,7 +55,7 @@ _TABLE2 = dict(
     m=0.67, n=0.81, b=0.62, a=0.53, h=0.8, rho=1.0, kmin=0.00133, j=0.0132,
     kappa=4.6, UIAcrit=0.06, UIAmax=1.4, ration_max=0.03, w_floor=1e-3,
     # Table 2 lists DOcrit 0.3 and DOmin 1.0; the equation needs DOcrit > DOmin,
-    # so the two are swapped back to Yang's values (README, "The model").
+    # so the two are swapped back to Yang's values (docs/model.md).
     DOcrit=1.0, DOmin=0.3, apply_do_uia=1.0, swap_tau_denominators=0.0,
 )
 
@@ -65,7 +65,7 @@ PRESETS: dict[str, dict[str, float]] = {
     # Temperature calibration the paper's simulations use (cage at 29.7 C, tank
     # temperatures in [29.6, 30.7] C): that of the authors' public code.
     "thailand": dict(_TABLE2, Topt=29.7, Tmin=27.64, Tmax=31.76),
-    # The formula of the authors' public code (README, "The MDP presets"): h not
+    # The formula of the authors' public code (docs/configuration.md, "The MDP presets"): h not
     # applied, sigma and v not applied, rho = day length / 12 on day 172 at
     # latitude 21.4858 N, tau denominators exchanged. Compatibility only.
     "authors_code": dict(

@@ -1,5 +1,5 @@
 # aquajax default configuration: the paper's cage experiment (section 5, Tables 1-3).
-# Every choice the paper leaves open is a named value here; see README "Where each choice lives".
+# Every choice the paper leaves open is a named value here; see docs/configuration.md, "Where each choice lives".
 # The schema (aquajax/schema.py, stored in Hydra's ConfigStore as base_config) types every key below
 # and says what it allows: a key it lacks, or a value of the wrong type, fails when the config is composed.
 defaults:
@@ -10,7 +10,7 @@ defaults:
   - reward: l2
   - disturbance: none
   - learner: q_learning    # the tabular learner (conf/learner/<name>.yaml, aquajax/learners/<name>.py)
-  - mdp: tuned             # tuned | tracking | literal | authors_code: see README "Reproducing the paper"
+  - mdp: tuned             # tuned | tracking | literal | authors_code: see docs/configuration.md
 
 experiment: null           # name of the experiment (set by conf/experiment/*.yaml)
 mdp_name: null             # set by the mdp preset (conf/mdp/*.yaml), recorded in the outputs
@@ -61,8 +61,7 @@ grid: {}
 evaluate:
   harvest_at_last_bins: false  # greedy evaluation: hold the weight (no more feed) once the fish reaches the last time and weight bin, the authors' terminal rule
 
-# Baselines evaluated after training on the same reference, system, forcing and reward (README
-# "Baselines"); [] for none, e.g. baselines=[oracle,dp]. Each writes its row of baselines.json.
+# Baselines evaluated after training on the same reference, system, forcing and reward (docs/baselines.md); [] for none, e.g. baselines=[oracle,dp]. Each writes its row of baselines.json.
 #   oracle     open-loop optimal schedule (L-BFGS through the growth model): the upper bound
 #   mpc        model predictive control, re-planning every day from the measured weight
 #   dp         value iteration on the learner's own (weight bin, time bin) MDP
@@ -116,7 +115,7 @@ hydra:
         aquajax-train mdp=literal baselines=[]               # the paper read literally, no baselines
         aquajax-train '+grid={agent.alpha: [0.1, 0.5]}'      # a numeric grid in one compiled call
         aquajax-train -m reward=l2,l1 hydra/launcher=joblib_2cores  # a sweep, 2 jobs at a time
-        aquajax-train +experiment=paper_table5 mdp=tracking  # a paper table (see README)
+        aquajax-train +experiment=paper_table5 mdp=tracking  # a paper table (docs/reproduction.md)
         aquajax-train resume=true hydra.run.dir=DIR          # continue a killed run
       Outputs: the Hydra run directory (metrics.json, baselines.json, q_tables.npz, schedule.csv, figures).
       Any value: key=value (see conf/config.yaml); Hydra's own options: --hydra-help.

@@ -1,4 +1,4 @@
-"""Slow checks of the README's main findings (`make test-slow`, a few minutes)."""
+"""Slow checks of the main findings in docs/ (`make test-slow`, a few minutes)."""
 
 import numpy as np
 import pytest

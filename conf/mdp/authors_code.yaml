@@ -1,5 +1,5 @@
 # @package _global_
-# Behaves like the authors' public code (README, "Why the authors' code did not underfeed"): 7 days of growth per daily
+# Behaves like the authors' public code (docs/reproduction.md, "Why the authors' code did not underfeed"): 7 days of growth per daily
 # decision (and 7 days of feed), its growth formula, lambda 0.1, alpha 0.5, gamma 0.5,
 # 10-day time bins, Q = 0 with the largest-feeding column at 1, the error of the weight
 # before the step against the previous day's reference, episodes that end in the last time

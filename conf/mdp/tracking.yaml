@@ -1,10 +1,9 @@
 # @package _global_
-# MDP choices under which the paper's method reaches its tracking quality (README,
-# "Reproducing the paper"): the tracking error after the step enters the reward (so an
+# MDP choices under which the paper's method reaches its tracking quality (docs/reproduction.md): the tracking error after the step enters the reward (so an
 # action is judged by its consequence), a small feed penalty (lambda 0.1), and an
 # undiscounted return over the finite culture period (gamma 1). The table starts at 0 as in
 # Algorithm 1. The exact-equality stopping rule never holds for long under exploration
-# (README), so runs train their whole episode budget.
+# (docs/reproduction.md), so runs train their whole episode budget.
 reward:
   timing: next
   lam: 0.1

@@ -1,7 +1,7 @@
 # @package _global_
 # The default learner: the tracking preset (error after the step, lambda 0.1, gamma 1, no
-# early stop) with settings tuned against the baselines (README "A default learner worth
-# running"): a weight grid that covers the whole reference (to 450 g; the reference ends at
+# early stop) with settings tuned against the baselines (docs/baselines.md, "The default
+# learner"): a weight grid that covers the whole reference (to 450 g; the reference ends at
 # 433 g), and per system a finer feeding grid and a shorter exploration schedule
 # (system.tuned.*). The paper presets (tracking, literal, authors_code) are unchanged.
 defaults:

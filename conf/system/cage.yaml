@@ -7,7 +7,7 @@ temperature: 29.7          # constant water temperature, degC (section 5.1)
 n_temp: 1
 temp_min: null
 temp_max: null
-DO: 5.0                    # dissolved oxygen, mg/l (non-limiting; see README on "DO = 0.3")
+DO: 5.0                    # dissolved oxygen, mg/l (non-limiting; see docs/model.md on "DO = 0.3")
 UIA: 0.0                   # un-ionised ammonia, mg/l (non-limiting)
 forcing_path: null         # CSV day,temperature[,DO,UIA] per culture day; replaces temperature/DO/UIA above
                            # (missing DO/UIA columns: non-limiting 5 / 0 mg/l); relative to the launch directory
