@@ -100,6 +100,7 @@ def test_c_loop_skipped_with_a_note(monkeypatch, tmp_path):
     assert binary is None and note.startswith("skipped:") and "not found" in note
 
 
+@pytest.mark.e2e
 def test_bench_main_prints_both_ratios(capsys):
     bench.main(["--case", "cage_64x1", "--quick"])
     lines = capsys.readouterr().out.strip().splitlines()

@@ -1,11 +1,12 @@
 import json
+import logging
 from pathlib import Path
 
 import commands
 import numpy as np
 import pytest
 
-from aquajax import config
+from aquajax import cli, config
 
 TINY = ["train.episodes=20", "train.seeds=2", "train.chunk=10", "output.progress=false"]
 NO_BASELINES = ["baselines=[]"]
@@ -89,7 +90,7 @@ def test_grid_over_reward_kinds():
     assert [p["reward.kind"] for p in points] == ["l2", "l2_l1", "l1"]
     np.testing.assert_array_equal(params.env.reward_weights[::2],
                                   [[1, 0, 1, 0], [1, 0, 0, 1], [0, 1, 0, 1]])
-    with pytest.raises(ValueError, match="unknown reward 'l3'"):
+    with pytest.raises(ValueError, match="grid.reward.kind='l3' is unknown"):
         config.resolve(_compose(TINY + ["+grid={reward.kind: [l2, l3]}"]))
 
 
@@ -113,8 +114,8 @@ def test_grid_batches_points_and_seeds():
         ("train.episodes=0", "train.episodes=0"),
         ("train.stop_patience=-2", "train.stop_patience=-2"),
         ("evaluate.harvest_at_last_bins=3", "must be true or false"),
-        ("+grid={train.stop_patience: [10, 2.5]}", "agent.stop_patience=2.5"),
-        ("train.episode_end=never", "unknown episode_end"),
+        ("+grid={train.stop_patience: [10, 2.5]}", "grid.train.stop_patience=2.5 must be a whole number"),
+        ("train.episode_end=never", "train.episode_end='never' is unknown"),
         ("+grid={agent.gamma: [0.5, 1.5]}", "agent.gamma=1.5"),
         ("+grid={discretise.dw: [10, 15]}", "not a numeric hyperparameter"),
         ("reference.path=/nonexistent.csv", "does not exist"),
@@ -150,13 +151,19 @@ def _cli(args, cwd):
     return commands.run("aquajax.cli", args, cwd)
 
 
-def test_cli_end_to_end_writes_every_output(tmp_path):
-    ref = tmp_path / "ref.csv"
-    ref.write_text("day,weight\n0,6\n30,40\n60,90\n")
-    out = tmp_path / "run"
-    proc = _cli(TINY + [f"hydra.run.dir={out}", f"reference.path={ref}", "discretise.w_max=100"],
-                cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
+def _train(overrides, outdir):
+    """In process, what ``aquajax-train`` runs inside Hydra: resolve, train, evaluate, write ``outdir``."""
+    return cli.train_from_config(config.compose(overrides), outdir)
+
+
+# Each check below runs twice: on a subprocess of aquajax-train (e2e, make test-all) and on its
+# in-process twin through cli.train_from_config (make test).
+REF_CSV = "day,weight\n0,6\n30,40\n60,90\n"
+EVERY_OUTPUT = ["discretise.w_max=100"]
+SHORT = ["reference.last_day=41", "discretise.w_max=60", "output.figures=false"]
+
+
+def _check_every_output(out, console):
     for name in ("metrics.json", "q_tables.npz", "schedule.csv", "growth.png", "policy_improvement.png",
                  "baselines.json", "baselines_schedule.csv"):
         assert (out / name).is_file(), name
@@ -171,21 +178,16 @@ def test_cli_end_to_end_writes_every_output(tmp_path):
     tables = np.load(out / "q_tables.npz")
     assert tables["q"].shape[0] == 2
     assert tables["policy_changes"].shape == (2, 20)
-    assert "outputs in" in proc.stdout
-    assert "oracle (open loop)" in proc.stdout and "Q-learning (2 seeds)" in proc.stdout
-    assert "[aquajax] MAPE " in proc.stdout and ".:" not in proc.stdout  # one run: no directory label
-    assert "Table 4" not in proc.stdout  # a run on the user's own curve is set beside no paper row
+    assert "outputs in" in console
+    assert "oracle (open loop)" in console and "Q-learning (2 seeds)" in console
+    assert "[aquajax] MAPE " in console and ".:" not in console  # one run: no directory label
+    assert "Table 4" not in console  # a run on the user's own curve is set beside no paper row
     header = (out / "baselines_schedule.csv").read_text().splitlines()[0].split(",")
     assert header[:5] == ["day", "reference_weight_g", "oracle_weight_g", "oracle_feeding_level",
                           "oracle_temperature_C"]
 
 
-@pytest.mark.parametrize("system", ["cage", "tank"])
-def test_baselines_json_has_every_promised_field(tmp_path, system):
-    out = tmp_path / "run"
-    proc = _cli(TINY + [f"system={system}", f"hydra.run.dir={out}", "reference.last_day=41",
-                        "discretise.w_max=60", "output.figures=false"], cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
+def _check_baselines_json(out):
     payload = json.loads((out / "baselines.json").read_text())
     assert list(payload["baselines"]) == ["oracle", "mpc", "dp", "table_search", "dp_fine", "farm_table", "constant"]
     fields = {"mape", "mape_ref", "mae", "rmse", "total_food", "final_weight", "fcr", "objective", "seconds"}
@@ -200,22 +202,71 @@ def test_baselines_json_has_every_promised_field(tmp_path, system):
     assert len(metrics["objective"]["per_seed"]) == 2 and len(metrics["dp_agreement"]["per_seed"]) == 2
 
 
-def test_a_baseline_switched_off_is_absent(tmp_path):
-    out = tmp_path / "run"
-    proc = _cli(TINY + [f"hydra.run.dir={out}", "reference.last_day=41", "discretise.w_max=60",
-                        "output.figures=false", "baselines=[oracle,farm_table]"], cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
+def _check_switched_off(out, none):
     payload = json.loads((out / "baselines.json").read_text())
     assert list(payload["baselines"]) == ["oracle", "farm_table"]
     assert "dp_agreement_mean" not in payload
     assert "dp_agreement" not in json.loads((out / "metrics.json").read_text())
-    none = tmp_path / "none"
-    proc = _cli(TINY + NO_BASELINES + [f"hydra.run.dir={none}", "reference.last_day=41", "discretise.w_max=60",
-                                       "output.figures=false"], cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
     assert not (none / "baselines.json").exists() and not (none / "baselines_schedule.csv").exists()
 
 
+@pytest.mark.e2e
+def test_cli_end_to_end_writes_every_output(tmp_path):
+    ref = tmp_path / "ref.csv"
+    ref.write_text(REF_CSV)
+    out = tmp_path / "run"
+    proc = _cli(TINY + EVERY_OUTPUT + [f"hydra.run.dir={out}", f"reference.path={ref}"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    _check_every_output(out, proc.stdout)
+
+
+def test_a_run_writes_every_output(tmp_path, caplog):
+    ref = tmp_path / "ref.csv"
+    ref.write_text(REF_CSV)
+    caplog.set_level(logging.INFO, logger="aquajax")
+    _train(TINY + EVERY_OUTPUT + [f"reference.path={ref}"], tmp_path / "run")
+    _check_every_output(tmp_path / "run", caplog.text)
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("system", ["cage", "tank"])
+def test_baselines_json_has_every_promised_field(tmp_path, system):
+    out = tmp_path / "run"
+    proc = _cli(TINY + SHORT + [f"system={system}", f"hydra.run.dir={out}"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    _check_baselines_json(out)
+
+
+def test_baselines_json_has_every_promised_field_in_process(tmp_path):
+    _train(TINY + SHORT + ["system=tank"], tmp_path / "run")
+    _check_baselines_json(tmp_path / "run")
+
+
+@pytest.mark.e2e
+def test_a_baseline_switched_off_is_absent(tmp_path):
+    out, none = tmp_path / "run", tmp_path / "none"
+    proc = _cli(TINY + SHORT + [f"hydra.run.dir={out}", "baselines=[oracle,farm_table]"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    proc = _cli(TINY + NO_BASELINES + SHORT + [f"hydra.run.dir={none}"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    _check_switched_off(out, none)
+
+
+def test_a_baseline_switched_off_is_absent_in_process(tmp_path):
+    out, none = tmp_path / "run", tmp_path / "none"
+    _train(TINY + SHORT + ["baselines=[oracle,farm_table]"], out)
+    _train(TINY + NO_BASELINES + SHORT, none)
+    _check_switched_off(out, none)
+
+
+def test_bad_input_fails_before_writing_anything(tmp_path):
+    out = tmp_path / "bad"
+    with pytest.raises(ValueError, match=r"agent.gamma=3.0 is out of range"):
+        _train(["agent.gamma=3"], out)
+    assert not out.exists()
+
+
+@pytest.mark.e2e
 def test_cli_bad_input_fails_cleanly(tmp_path):
     out = tmp_path / "bad"
     proc = _cli(["agent.gamma=3", f"hydra.run.dir={out}"], cwd=tmp_path)
@@ -225,6 +276,7 @@ def test_cli_bad_input_fails_cleanly(tmp_path):
     assert not out.exists()  # no partial output
 
 
+@pytest.mark.e2e
 def test_cli_runs_from_any_directory_and_sweeps(tmp_path):
     proc = _cli(["-m", *TINY, *NO_BASELINES, "train.episodes=10", "reward=l2,l1", "output.figures=false",
                  f"hydra.sweep.dir={tmp_path / 'sweep'}"], cwd=tmp_path)
@@ -234,6 +286,7 @@ def test_cli_runs_from_any_directory_and_sweeps(tmp_path):
     assert Path(tmp_path / "sweep" / "multirun.yaml").is_file()
 
 
+@pytest.mark.e2e
 def test_cli_sweep_with_the_joblib_launcher_preset(tmp_path):
     proc = _cli(["-m", "hydra/launcher=joblib_2cores", *TINY, *NO_BASELINES, "train.episodes=10", "agent.alpha=0.1,0.5",
                  "output.figures=false", f"hydra.sweep.dir={tmp_path / 'sweep'}"], cwd=tmp_path)
@@ -249,8 +302,6 @@ def _index_row(where, point=None, versus_paper=None):
 
 
 def test_console_summary_labels_grid_points_by_their_directory():
-    from aquajax import cli
-
     lines = cli.summary_lines([_index_row("point_000", {"agent.alpha": 0.1}),
                                _index_row("point_001", {"agent.alpha": 0.5})], seeds=2)
     assert lines == ["[aquajax] point_000: MAPE 4.20 % (mean over 2 seeds), episodes 20  {'agent.alpha': 0.1}",
@@ -266,7 +317,7 @@ def test_console_summary_labels_grid_points_by_their_directory():
     ([], None),  # the default cage run
 ])
 def test_only_a_paper_experiment_is_set_beside_a_paper_row(overrides, paper_row):
-    from aquajax import cli, report
+    from aquajax import report
 
     settings = config.describe(config.resolve(_compose(overrides)))
     summary = {c: {"mean": 5.0} for c in report.COLUMNS}

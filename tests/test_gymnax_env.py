@@ -167,6 +167,7 @@ def test_default_params_resolved_lazily(cage):
         _ = mismatched.default_params
 
 
+@pytest.mark.e2e
 def test_aquajax_imports_without_gymnax():
     code = (
         "import sys; sys.modules['gymnax'] = None\n"

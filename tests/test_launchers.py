@@ -69,6 +69,7 @@ def test_slurm_preset_renders_the_expected_sbatch_script(tmp_path, monkeypatch):
         assert f"#SBATCH {line}\n" in script, line
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("launcher", ["local", "submitit_local"])  # ours, and the plugin's own
 def test_cli_sweep_with_the_local_submitit_launcher(tmp_path, launcher):
     proc = _cli(["-m", f"hydra/launcher={launcher}", *TINY, *NO_BASELINES, "agent.alpha=0.1,0.5",

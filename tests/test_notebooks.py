@@ -10,6 +10,7 @@ from nbclient import NotebookClient
 NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.py"))
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("AQUAJAX_NB_EPISODES", "20")
@@ -18,6 +19,8 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("AQUAJAX_NB_MPC_CAGES", "2")
     monkeypatch.setenv("AQUAJAX_NB_SCENARIOS", "none,all")
     monkeypatch.setenv("AQUAJAX_NB_BASELINES", "oracle,dp_fine,constant,mpc")
+    monkeypatch.setenv("AQUAJAX_RESULTS", str(tmp_path / "results"))  # not the repository's results/
+    monkeypatch.setenv("TMPDIR", str(tmp_path))  # the kernel's temporary runs (notebook 03)
     notebook = jupytext.read(path)
     NotebookClient(notebook, timeout=600, kernel_name="python3",
                    resources={"metadata": {"path": str(path.parent)}}).execute()

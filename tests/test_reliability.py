@@ -37,6 +37,7 @@ def _tables(run):
         return {k: data[k] for k in data.files}
 
 
+@pytest.mark.e2e
 def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path):
     whole = tmp_path / "whole"
     assert _cli(RUN + [f"hydra.run.dir={whole}"], tmp_path).returncode == 0
@@ -61,6 +62,7 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path):
     assert again.returncode == 0 and "nothing to do" in again.stdout
 
 
+@pytest.mark.e2e
 def test_sigterm_writes_a_checkpoint_and_says_how_to_resume(tmp_path):
     out = tmp_path / "run"
     proc = _start(RUN + ["train.episodes=30000", f"hydra.run.dir={out}"], tmp_path)
@@ -75,6 +77,7 @@ def test_sigterm_writes_a_checkpoint_and_says_how_to_resume(tmp_path):
     assert 0 < int(leaves["chunks_done"]) < 300
 
 
+@pytest.mark.e2e
 def test_results_of_another_configuration_are_refused_then_overwritten(tmp_path):
     out = tmp_path / "run"
     grid = "+grid={agent.alpha: [0.1, 0.5]}"
@@ -89,6 +92,7 @@ def test_results_of_another_configuration_are_refused_then_overwritten(tmp_path)
     assert _cli(QUICK + [f"hydra.run.dir={out}"], tmp_path).returncode == 0  # same configuration: rerun
 
 
+@pytest.mark.e2e
 def test_a_resumed_sweep_completes_only_the_unfinished_jobs(tmp_path):
     sweep = tmp_path / "sweep"
     args = ["-m", *QUICK, "agent.alpha=0.1,0.5", f"hydra.sweep.dir={sweep}"]
@@ -103,6 +107,7 @@ def test_a_resumed_sweep_completes_only_the_unfinished_jobs(tmp_path):
     assert (sweep / "1" / "metrics.json").is_file()
 
 
+@pytest.mark.e2e
 def test_provenance_and_the_log_file(tmp_path):
     out = tmp_path / "run"
     proc = _cli(QUICK + ["agent.alpha=0.1", f"hydra.run.dir={out}"], tmp_path)

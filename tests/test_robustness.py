@@ -76,6 +76,7 @@ def _robustness_cli(args, cwd):
     return commands.run("aquajax.robustness", args, cwd)
 
 
+@pytest.mark.e2e
 def test_robustness_command_on_a_run_directory(tmp_path):
     run = tmp_path / "run"
     train = commands.run("aquajax.cli", [*TINY, "baselines=[oracle,constant]", "output.figures=false",
