@@ -186,34 +186,19 @@ def fit(
     compact_from: int = 16,
     processes: int = 1,
 ) -> FitResult:
-    """Train a batch of runs in jitted chunks, reporting progress and checkpointing between chunks.
+    """Train a batch of R runs (``params`` leaves and ``keys`` (R,) lead with the run axis) in jitted
+    chunks until every run has met its stopping rule or spent its episodes.
 
-    With ``processes`` > 1 the runs are shared over that many pinned processes
-    (:func:`fit_in_processes`; ``probe`` and ``devices`` are then not used).
-
-    Args:
-      static: shapes and loop settings.
-      params: hyperparameters with a leading run axis R on every leaf.
-      keys: (R,) PRNG keys, one per run.
-      progress: report episodes done, runs stopped, episodes/s (compilation excluded), ETA and
-        ``probe``'s learning signal (a bar on a terminal, log lines otherwise).
-      checkpoint: file to write the whole training state to after every chunk
-        (:mod:`aquajax.checkpoint`); if it exists, training resumes from it (it must carry
-        ``fingerprint`` and this batch's shapes).
-      fingerprint: identifies the configuration a checkpoint belongs to.
-      should_stop: polled after every chunk; True writes the checkpoint and raises
-        :class:`Interrupted` (e.g. on SIGINT/SIGTERM).
-      probe: a cheap learning signal of the state, e.g. the mean greedy MAPE.
-      devices: the devices the runs are split over (default: all local devices; on a CPU the
-        command lines make one per core, :mod:`aquajax.devices`). The batch is cut into equal
-        parts of at most :data:`PART_RUNS` runs, each device training as many (padded by
-        repeating its last run), their chunks dispatched asynchronously so that the devices
-        work at once; runs are independent, so results do not depend on the number of devices.
-      compact_from: once at most half the runs of a working batch of at least this many runs
-        still learn, the stopped ones leave it (the next chunk compiles for the smaller batch),
-        instead of stepping, masked, until the last run stops. 0: never. Results are the same.
-
-    Stops early once every run has met its stopping rule.
+    - ``progress``: episodes done, runs stopped, episodes/s, ETA and ``probe(state)``'s learning
+      signal (a bar on a terminal, log lines otherwise).
+    - ``checkpoint``: the whole state is written there after every chunk (:mod:`aquajax.checkpoint`)
+      and resumed from it if it exists (it must carry ``fingerprint`` and this batch's shapes).
+    - ``should_stop``: polled after every chunk; True checkpoints and raises :class:`Interrupted`.
+    - ``devices`` (default: all local ones): parts of at most :data:`PART_RUNS` runs over them.
+    - ``compact_from``: once at most half the runs of a working batch of at least this many still
+      learn, the stopped ones leave it (0: never); results are the same.
+    - ``processes`` > 1: the runs shared over pinned processes (:func:`fit_in_processes`;
+      ``probe`` and ``devices`` are then not used).
     """
     if processes > 1:
         return fit_in_processes(static, params, keys, processes, progress, checkpoint, fingerprint, should_stop,
@@ -239,17 +224,8 @@ def fit(
             if i == chunks_done:
                 first = time.perf_counter() - t0
             learning = ~batch.field("stopped")
-            # Compact once at most half of a working batch of >= compact_from runs still learns.
-            shrink = learning.any() and 0 < compact_from <= batch.size and 2 * int(learning.sum()) <= batch.size
-            if checkpoint is not None or probe is not None or shrink:
-                state = batch.merged(state)
-            if checkpoint is not None:
-                ckpt.save(checkpoint, _state_leaves(state, np.concatenate(logs, axis=1), steps, i + 1),
-                          {"fingerprint": fingerprint})
-            done = max(int(np.asarray(state.episode).max()), int(batch.field("episode").max()))
-            bar.update(done, n_runs - int(learning.sum()), n_runs, (lambda s=state: probe(s)) if probe else str)
-            if shrink:
-                batch = _Working(state, params, batch.live[learning], devices)
+            state, batch, done = _after_chunk(state, params, batch, learning, (logs, steps, i + 1), bar,
+                                              _Keep(checkpoint, fingerprint, probe, compact_from, devices))
             if should_stop is not None and learning.any() and i + 1 < n_chunks and should_stop():
                 raise Interrupted(done, static.episodes, checkpoint)
             if not learning.any():
@@ -257,6 +233,37 @@ def fit(
     finally:
         bar.close()
     return _result(batch.merged(state), logs, steps, time.perf_counter() - t_start, first)
+
+
+class _Keep(NamedTuple):
+    """What :func:`fit` does between chunks."""
+
+    checkpoint: Path | None
+    fingerprint: str
+    probe: Callable[[TrainState], str] | None
+    compact_from: int
+    devices: list
+
+
+def _after_chunk(state: TrainState, params: TrainParams, batch: _Working, learning: np.ndarray, record, bar,
+                 keep: _Keep):
+    """Checkpoint, report progress and compact the working batch after a chunk; ``record`` is
+    (logs, env steps, chunks done). Returns the whole batch's state, the working batch and the
+    most episodes a run has trained."""
+    logs, steps, chunks = record
+    # Compact once at most half of a working batch of >= compact_from runs still learns.
+    shrink = learning.any() and 0 < keep.compact_from <= batch.size and 2 * int(learning.sum()) <= batch.size
+    if keep.checkpoint is not None or keep.probe is not None or shrink:
+        state = batch.merged(state)
+    if keep.checkpoint is not None:
+        ckpt.save(keep.checkpoint, _state_leaves(state, np.concatenate(logs, axis=1), steps, chunks),
+                  {"fingerprint": keep.fingerprint})
+    done = max(int(np.asarray(state.episode).max()), int(batch.field("episode").max()))
+    n_runs = len(state.episode)
+    bar.update(done, n_runs - int(learning.sum()), n_runs, (lambda: keep.probe(state)) if keep.probe else str)
+    if shrink:
+        batch = _Working(state, params, batch.live[learning], keep.devices)
+    return state, batch, done
 
 
 def _check_batch(static: TrainStatic, n_runs: int, compact_from: int) -> None:
