@@ -184,6 +184,8 @@ def _less(rows, column, a, b, label_a, label_b):
     missing = [label for label, n in ((label_a, na), (label_b, nb)) if n == 0]
     if missing:
         return UNTESTABLE, f"No runs of {' or '.join(missing)} to compare"
+    if column == "episodes" and ma == mb and sa == sb == 0:  # no run stopped early: nothing to compare
+        return UNTESTABLE, f"Every run trained the same {ma:.0f} episodes (none stopped early)"
     if not abs(ma - mb) > 2 * math.hypot(sa, sb):
         verdict = UNRESOLVED
     else:

@@ -138,3 +138,12 @@ def test_report_missing_rows_make_a_conclusion_not_testable(tmp_path):
     assert "- **not testable**: longer exploration (t_eps 9000) needs fewer training episodes than 3000. " \
            "No runs of t_eps 9000 to compare." in text
     assert "nan" not in text
+
+
+def test_training_lengths_are_not_testable_when_no_run_stopped_early(tmp_path):
+    """Under a preset without early stop every run trains its budget: no episode count to compare."""
+    _write(tmp_path, "a", 3000.0, [300.0, 300.0], [5.0, 5.1])
+    _write(tmp_path, "b", 9000.0, [300.0, 300.0], [5.0, 5.2])
+    text = report.write_report(tmp_path).read_text()
+    assert "- **not testable**: longer exploration (t_eps 9000) needs fewer training episodes than 3000. " \
+           "Every run trained the same 300 episodes (none stopped early)." in text
