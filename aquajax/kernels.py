@@ -18,7 +18,9 @@ with ``aquajax-bench`` before and after.
   compiler removes it first). A scatter is a kernel of its own, so copying ``x`` into a fresh
   array by one materialises it. Measured pinned to one core, 32 cage runs of 64 envs: the next
   weight, reward and state copied, 1.43e7-1.58e7 env-steps/s against 1.36e7-1.38e7; the action
-  copied as well, 1.81e7-1.82e7 against 1.43e7-1.45e7. One env per run: within the noise.
+  copied as well, 1.81e7-1.82e7 against 1.43e7-1.45e7. One env per run: within the noise at 512
+  to 4096 runs, and 15 of the step's 56 kernels at 40 tank runs, so only several envs per run copy
+  (:func:`once_per_step`).
 - **Read back from** (:data:`READ_BACK_FROM`): from this many actions on, the Q-learner reads
   the rescanned row's greedy action back from the greedy table it has just written, instead of
   using the rescan directly: XLA:CPU fuses the rescan (an unrolled chain over the row) into
@@ -72,6 +74,11 @@ def computed_once(x: Array) -> Array:
     flat = x.reshape(-1)
     copy = jnp.zeros_like(flat).at[jnp.arange(flat.size)].set(flat, mode="promise_in_bounds", unique_indices=True)
     return copy.reshape(x.shape)
+
+
+def once_per_step(n_envs: int):
+    """:func:`computed_once` for a step of ``n_envs`` envs per run (several), else the identity."""
+    return computed_once if n_envs > 1 else (lambda x: x)
 
 
 def read_back(n_actions: int) -> bool:

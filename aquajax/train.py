@@ -270,8 +270,9 @@ def _step(core: _Core, ep: _Episode, c: _StepCarry) -> _StepCarry:
     """One decision of every env: act, step the system, learn from the transition."""
     action = core.learner.act(c.learner, c.cursor, ep.draws[c.t], ep.p_greedy)
     _, nxt, r, done, info = _env_step(core, c.w, c.t, action, ep.series)
-    s_next = kernels.computed_once(discretise.state_index(nxt.w, nxt.t, ep.grid))
-    r, w_next = kernels.computed_once(r), kernels.computed_once(nxt.w)
+    once = kernels.once_per_step(core.static.n_envs)
+    s_next = once(discretise.state_index(nxt.w, nxt.t, ep.grid))
+    r, w_next = once(r), once(nxt.w)
     transition = Transition(s=c.s, a=action, r=r, discount=jnp.where(info.terminated, 0.0, ep.agent.gamma),
                             s_next=s_next)
     learn = c.active & ep.learning

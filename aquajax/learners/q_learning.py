@@ -56,9 +56,11 @@ def _init_tables(shape: Shape, agent: AgentParams, max_feed: Array) -> Array:
 
 
 def _act(shape: Shape):
+    once = kernels.once_per_step(shape.n_envs)
+
     def act(state, cursor: Cursor, u: Array, p_greedy: Array) -> Array:
         """Explore with probability 1 - ``p_greedy`` (R,), else the cursor's greedy action; (E, R)."""
-        return kernels.computed_once(qlearning.explore_or(cursor.greedy, u, p_greedy, shape.n_actions))
+        return once(qlearning.explore_or(cursor.greedy, u, p_greedy, shape.n_actions))
 
     return act
 
