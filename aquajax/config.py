@@ -126,8 +126,8 @@ def check_overrides(overrides: Sequence[str], sweeps: bool = True) -> None:
     (Hydra's own error would take several lines, and OmegaConf takes yes/on/3 for true).
 
     A config group's choice (``system=tank``) must be one of its files; ``hydra.*`` is Hydra's
-    to check, and so is the syntax: an override Hydra cannot parse is left for it to report. ``sweeps=False``: a sweep
-    is an error (where one configuration is composed)."""
+    to check, and so is the syntax (an override Hydra cannot parse is left for it to report).
+    ``sweeps=False`` (where one configuration is composed): a sweep is an error."""
     try:
         parsed = parse_overrides(overrides)
     except Exception:  # Hydra's parser says what is wrong when it composes
