@@ -39,7 +39,7 @@ Array = jax.Array
 
 SYSTEMS = ("cage", "tank")
 EPISODE_ENDS = ("fixed", "last_bins")
-NEVER = 2**30  # a step no episode reaches (Harvest.t_step of a rule that never harvests)
+NEVER = 2**30  # a step (and weight bin) no episode reaches: the Harvest of a rule that never harvests
 
 
 class EnvConfig(NamedTuple):
@@ -367,6 +367,6 @@ def make_params(
         reward_weights=as32(rewards.weights(reward)),
         lam=as32(lam),
         step_days=as32(step_days),
-        harvest=Harvest(w_min=as32(0.0), dw=as32(1.0), w_bin=as32(np.inf), t_step=jnp.int32(NEVER)),
+        harvest=Harvest(w_min=as32(0.0), dw=as32(1.0), w_bin=as32(NEVER), t_step=jnp.int32(NEVER)),
         series_start=jnp.int32(0),
     )

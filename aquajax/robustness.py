@@ -202,14 +202,11 @@ def load_run(run_dir: Path) -> tuple[config.Setup, np.ndarray]:
 
 def run(run_dir: Path, scenario_name: str, overrides: dict, cages: int, seed: int, mpc_cages: int) -> Path:
     """Evaluate a run's policies under a scenario; write robustness.json and .png; return the directory."""
-    from omegaconf import OmegaConf
-
     if scenario_name not in disturbance.NAMES:
         raise ValueError(f"unknown disturbance {scenario_name!r}; allowed: {list(disturbance.NAMES)}")
     if cages < 1 or mpc_cages < 0:
         raise ValueError(f"cages={cages} must be >= 1 and mpc_cages={mpc_cages} >= 0")
-    section = OmegaConf.to_container(OmegaConf.load(config.conf_dir() / "disturbance" / f"{scenario_name}.yaml"))
-    scenario = disturbance.from_config(dict(section, **overrides))
+    scenario = config.scenario(scenario_name, overrides)  # composed as aquajax-train disturbance=<name> would
     setup, q = load_run(run_dir)
     if mpc_cages == 0:
         setup = setup._replace(baselines=setup.baselines._replace(

@@ -363,12 +363,14 @@ class _Working:
 def process_count(n_runs: int) -> int:
     """Pinned processes the commands train ``n_runs`` runs in: ``$AQUAJAX_WORKERS`` if set, else
     one per host device a command line makes (:func:`aquajax.devices.host_device_count`: one per
-    core, or ``$AQUAJAX_HOST_DEVICES``); at most one per run; 1 (this process) off a CPU or
-    without ``os.sched_setaffinity``."""
+    core, or ``$AQUAJAX_HOST_DEVICES``); at most one per run; 1 (this process) off a CPU, without
+    ``os.sched_setaffinity``, or in a process that ``multiprocessing`` started (e.g. a joblib
+    launcher's worker: the launcher already spreads its jobs over the cores)."""
     value = os.environ.get(ENV)
     if value is not None and (not value.isdigit() or int(value) < 1):
         raise ValueError(f"{ENV}={value!r} must be a whole number >= 1")
-    if not hasattr(os, "sched_setaffinity") or jax.default_backend() != "cpu":
+    nested = multiprocessing.parent_process() is not None
+    if nested or not hasattr(os, "sched_setaffinity") or jax.default_backend() != "cpu":
         return 1
     wanted = int(value) if value is not None else host.host_device_count()
     return max(1, min(wanted, n_runs))
