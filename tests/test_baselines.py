@@ -34,7 +34,8 @@ def _numpy_return(f, w_ref, lam):
     return total
 
 
-@pytest.mark.parametrize("timing", ["next", "current", "previous"])
+@pytest.mark.parametrize("timing", ["next", pytest.param("current", marks=pytest.mark.slow),
+                                    pytest.param("previous", marks=pytest.mark.slow)])  # 7 s each
 def test_plan_gradient_is_the_autodiff_gradient(timing):
     """The adjoint gradient of a plan's reward, in the logits and the start weight, equals reverse-mode
     autodiff through the day-by-day scan, for every reward timing and for a window past the horizon."""
@@ -84,6 +85,7 @@ def test_oracle_recovers_a_reachable_reference_exactly():
     assert float(plan.objective) > -1e-7
 
 
+@pytest.mark.slow  # three solver compilations (about 30 s): make test-all
 def test_mpc_over_the_whole_period_is_the_oracle():
     params, cfg = _cage()
     oracle = control.oracle(params, cfg, EXACT)
@@ -95,6 +97,7 @@ def test_mpc_over_the_whole_period_is_the_oracle():
     assert float(myopic.objective) < float(oracle.objective)
 
 
+@pytest.mark.slow  # MPC over the default 335-day period (about 25 s): make test-all
 def test_mpc_does_not_stick_at_a_feeding_bound():
     """Under the L2&L1 reward (feed cost linear in f) a day's plan runs into the lowest feeding level;
     the clipped warm start lets the next day's solve leave it (unclipped, MPC starved the fish from
@@ -147,9 +150,10 @@ def test_dp_value_bounds_every_table_policy():
     model = dp.table_model(params, cfg, grid, weights_per_bin=4)
     v_star = np.asarray(jnp.max(dp.solve_table(model, g).q, axis=-1))
     keys = jax.random.split(jax.random.PRNGKey(0), 5)
+    value = jax.jit(dp.table_policy_value)  # compiled once for the five policies
     for key in keys:  # random tables' greedy policies, as a learner might end with
         policy = qlearning.greedy_policy(jax.random.normal(key, (grid.n_states, cfg.n_actions)))
-        v = np.asarray(dp.table_policy_value(model, policy, g))
+        v = np.asarray(value(model, policy, g))
         assert np.all(v <= v_star + 1e-4)
         assert np.any(v < v_star - 1e-2)
 
@@ -159,11 +163,12 @@ def test_fine_dp_beats_every_constant_action_and_the_table_dp():
     w_grid = dp.fine_grid(params.w_ref, 0.25, 0.5, 1.5)
     fine = dp.fine_rollout(dp.solve_fine(params, cfg, w_grid), params, cfg)
     best = float(fine.reward.sum())
+    collected = jax.jit(lambda q: evaluate.greedy_rollout(q, params, cfg, grid).reward.sum())  # compiled once
     for a in range(cfg.n_actions):
         q = jnp.zeros((grid.n_states, cfg.n_actions)).at[:, a].set(1.0)
-        assert float(evaluate.greedy_rollout(q, params, cfg, grid).reward.sum()) <= best + 1e-4
+        assert float(collected(q)) <= best + 1e-4
     table = dp.solve_table(dp.table_model(params, cfg, grid, 8), g)
-    assert float(evaluate.greedy_rollout(table.q, params, cfg, grid).reward.sum()) <= best + 1e-4
+    assert float(collected(table.q)) <= best + 1e-4
 
 
 def test_table_search_never_loses_reward_and_finds_better_tables():
@@ -177,6 +182,7 @@ def test_table_search_never_loses_reward_and_finds_better_tables():
     assert one.shape == start.shape and one.dtype == start.dtype
 
 
+@pytest.mark.slow  # the suite twice (about 30 s): make test-all
 def test_table_search_after_the_dp_is_the_table_search_alone():
     """The suite's table search starts from the table DP's result when both run; alone it solves the
     DP itself: the same table and rollout either way."""
@@ -217,6 +223,7 @@ def test_constant_ration_reaches_the_final_weight():
     np.testing.assert_allclose(np.asarray(rollout.f), float(f))
 
 
+@pytest.mark.slow  # a trained run and every baseline (about 70 s): make test-all
 def test_suite_ordering_on_a_trained_run():
     """The oracle collects at least the reward of every Q-learning greedy policy and of every other
     baseline (undiscounted, same reward); the fine DP at least that of the table DP."""

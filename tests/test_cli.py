@@ -221,11 +221,16 @@ def test_cli_end_to_end_writes_every_output(tmp_path):
 
 
 def test_a_run_writes_every_output(tmp_path, caplog):
+    """In process, with two baselines (each solver compiles for seconds): every output, then none
+    of the baselines' files without them. Every baseline's fields: test_baselines_json_has_every_promised_field."""
     ref = tmp_path / "ref.csv"
     ref.write_text(REF_CSV)
     caplog.set_level(logging.INFO, logger="aquajax")
-    _train(TINY + EVERY_OUTPUT + [f"reference.path={ref}"], tmp_path / "run")
-    _check_every_output(tmp_path / "run", caplog.text)
+    out, none = tmp_path / "run", tmp_path / "none"
+    _train(TINY + EVERY_OUTPUT + [f"reference.path={ref}", "baselines=[oracle,farm_table]"], out)
+    _check_every_output(out, caplog.text)
+    _train(TINY + NO_BASELINES + SHORT, none)
+    _check_switched_off(out, none)
 
 
 @pytest.mark.e2e
@@ -237,11 +242,6 @@ def test_baselines_json_has_every_promised_field(tmp_path, system):
     _check_baselines_json(out)
 
 
-def test_baselines_json_has_every_promised_field_in_process(tmp_path):
-    _train(TINY + SHORT + ["system=tank"], tmp_path / "run")
-    _check_baselines_json(tmp_path / "run")
-
-
 @pytest.mark.e2e
 def test_a_baseline_switched_off_is_absent(tmp_path):
     out, none = tmp_path / "run", tmp_path / "none"
@@ -249,13 +249,6 @@ def test_a_baseline_switched_off_is_absent(tmp_path):
     assert proc.returncode == 0, proc.stderr
     proc = _cli(TINY + NO_BASELINES + SHORT + [f"hydra.run.dir={none}"], cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    _check_switched_off(out, none)
-
-
-def test_a_baseline_switched_off_is_absent_in_process(tmp_path):
-    out, none = tmp_path / "run", tmp_path / "none"
-    _train(TINY + SHORT + ["baselines=[oracle,farm_table]"], out)
-    _train(TINY + NO_BASELINES + SHORT, none)
     _check_switched_off(out, none)
 
 

@@ -26,6 +26,7 @@ def trained():
     return setup, result
 
 
+@pytest.mark.slow  # the trained fixture (every baseline, MPC included) and each policy on cages: make test-all
 def test_no_disturbance_reproduces_the_runs_own_metrics(trained):
     setup, result = trained
     fns = robustness.policies(setup, result.q)
@@ -39,6 +40,7 @@ def test_no_disturbance_reproduces_the_runs_own_metrics(trained):
     assert outcomes["mpc"].cages == 2 and outcomes["oracle"].cages == 8
 
 
+@pytest.mark.slow  # the trained fixture (every baseline, MPC included) and each policy on cages: make test-all
 def test_disturbed_cages_spread_and_summaries_agree_with_numpy(trained):
     setup, result = trained
     fns = robustness.policies(setup, result.q)
@@ -55,6 +57,7 @@ def test_disturbed_cages_spread_and_summaries_agree_with_numpy(trained):
     np.testing.assert_array_equal(again["q_seed0"].metrics["mape"], outcomes["q_seed0"].metrics["mape"])
 
 
+@pytest.mark.slow  # three trainings, each compiled anew (about 50 s): make test-all
 def test_training_under_a_zero_spread_disturbance_is_nominal_training():
     base = ["train.episodes=100", "train.seeds=2", "train.chunk=50", "baselines=[]", "train.envs_per_run=3"]
     (nominal,), _ = pipeline.run(config.resolve(config.compose(base)), progress=False)

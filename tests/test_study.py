@@ -19,6 +19,7 @@ def test_expand_follows_the_experiments_sweep():
     assert study.expand("paper_table6", "tracking", []) == [(["+experiment=paper_table6", "mdp=tracking"], "")]
 
 
+@pytest.mark.e2e  # the study trains in pinned processes, one per core
 @pytest.mark.parametrize("mdp", ["tracking", "authors_code"])
 def test_a_job_in_the_study_equals_the_job_alone(tmp_path, mdp):
     """Table 4 (four grids) and Fig. 6 train in one call; each job's tables are those of the job run alone."""
@@ -41,6 +42,7 @@ def test_a_job_in_the_study_equals_the_job_alone(tmp_path, mdp):
         assert settings["trained_with"] == {"runs": 2 * (4 * 3 + 1), "distinct_runs": 2 * 4 * 3, "jobs": 5}
 
 
+@pytest.mark.e2e  # pinned processes
 def test_a_cage_and_a_tank_group_both_write_their_outputs(tmp_path, monkeypatch):
     """Two training groups: the first one's outputs are written while the second trains; a failed
     write surfaces as the study's error."""
