@@ -74,3 +74,11 @@ def test_exploration_draws_pick_every_action():
 def test_unknown_learner_is_named():
     with pytest.raises(ValueError, match=r"unknown learner 'dqn'; allowed: \['q_learning'\]"):
         learners.make("dqn", Shape(S, A, 1))
+
+
+def test_every_learner_module_has_its_config_file():
+    """Adding a learner is one module and one config file: the two lists are the same."""
+    from aquajax import config
+
+    files = sorted(p.stem for p in (config.conf_dir() / "learner").glob("*.yaml"))
+    assert files == list(learners.NAMES) and "q_learning" in files
