@@ -304,6 +304,90 @@ def _extend(x: Array, n_days: int) -> Array:
     return jnp.concatenate([x, jnp.broadcast_to(x[-1], (n_days - x.shape[-1],))])
 
 
+def _temperature(keys: Mapping[str, Array], s: Scenario, T_nom: Array, Tmin, Tmax) -> Array:
+    """(n_days,) degC, one cage's temperature: ``T_nom`` (n_days,) degC + offset + seasonal swing +
+    AR(1) noise, clipped into ``[Tmin, Tmax]`` (degC, scalars). ``keys``: the cage's
+    ``temperature_offset``, ``seasonal_phase`` and ``temperature_ar1`` keys."""
+    n_days = T_nom.shape[-1]
+    day = jnp.arange(n_days, dtype=jnp.float32)
+    f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
+    offset = f32(s.temperature_offset_sd) * jax.random.normal(keys["temperature_offset"], (), jnp.float32)
+    phase = f32(s.seasonal_phase_day)
+    phase = jnp.where(phase < 0, DAYS_PER_YEAR * jax.random.uniform(keys["seasonal_phase"], (), jnp.float32), phase)
+    seasonal = f32(s.seasonal_amplitude) * jnp.cos(2 * jnp.pi * (day - phase) / DAYS_PER_YEAR)
+    noise = _ar1(keys["temperature_ar1"], n_days, s.temperature_ar1_sd, s.temperature_ar1_rho)
+    return jnp.clip(T_nom + offset + seasonal + noise, Tmin, Tmax)
+
+
+def _oxygen(key: Array, s: Scenario, DO_nom: Array, n_days: int) -> Array:
+    """(n_days,) mg/l, one cage's DO: ``min(DO_nom, lowest covering episode level)``, >= 0.
+
+    ``DO_nom`` (n_days,) mg/l; ``key`` the cage's ``oxygen`` key."""
+    covers, levels = _episodes(key, n_days, s.do_events, s.do_event_days, s.do_low, s.do_high)
+    lowest = jnp.min(jnp.where(covers, levels[:, None], jnp.inf), axis=0)
+    return jnp.maximum(jnp.minimum(DO_nom, lowest), 0.0)
+
+
+def _ammonia(key: Array, s: Scenario, UIA_nom: Array, n_days: int) -> Array:
+    """(n_days,) mg/l, one cage's UIA: ``max(UIA_nom, highest covering episode level)``, >= 0.
+
+    ``UIA_nom`` (n_days,) mg/l; ``key`` the cage's ``ammonia`` key."""
+    covers, levels = _episodes(key, n_days, s.uia_events, s.uia_event_days, s.uia_low, s.uia_high)
+    highest = jnp.max(jnp.where(covers, levels[:, None], -jnp.inf), axis=0)
+    return jnp.maximum(jnp.maximum(UIA_nom, highest), 0.0)
+
+
+def _cage(i: Array, streams: Mapping[str, Array], s: Scenario, on: Mapping[str, Any],
+          nominal: Mapping[str, Array], params: env.EnvParams) -> dict[str, Array]:
+    """Cage ``i``'s leaves: ``T`` degC, ``DO`` and ``UIA`` mg/l (n_days,), ``h``, ``kmin``, ``w0`` g ().
+
+    ``i`` a uint32 cage index, ``streams`` one key per kind (:data:`_STREAMS`), ``on`` each
+    leaf's switch (:func:`_switches`), ``nominal`` the extended (n_days,) forcing; a leaf whose
+    kind is off is its nominal value."""
+    k = {kind: jax.random.fold_in(stream, i) for kind, stream in streams.items()}
+    g = params.growth
+    n_days = nominal["T"].shape[-1]
+    return {
+        "T": _pick(on["T"], lambda: _temperature(k, s, nominal["T"], g.Tmin, g.Tmax), nominal["T"]),
+        "DO": _pick(on["DO"], lambda: _oxygen(k["oxygen"], s, nominal["DO"], n_days), nominal["DO"]),
+        "UIA": _pick(on["UIA"], lambda: _ammonia(k["ammonia"], s, nominal["UIA"], n_days), nominal["UIA"]),
+        "h": _pick(on["h"], lambda: g.h * _lognormal(k["h"], s.h_rel_sd), g.h),
+        "kmin": _pick(on["kmin"], lambda: g.kmin * _lognormal(k["kmin"], s.kmin_rel_sd), g.kmin),
+        "w0": _pick(
+            on["w0"],
+            lambda: jnp.maximum(params.w_ref[0] * _lognormal(k["stocking"], s.stocking_rel_sd), g.w_floor),
+            params.w0,
+        ),
+    }
+
+
+def _check_draw(params: env.EnvParams, n: int, system: str) -> int:
+    """``n`` as an int, after checking ``system``, ``n`` >= 1 and unbatched ``params``; ValueError otherwise."""
+    if system not in env.SYSTEMS:
+        raise ValueError(f"unknown system {system!r}; allowed: {list(env.SYSTEMS)}")
+    if not (isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1):
+        raise ValueError(f"number of disturbed copies n={n!r} must be a whole number >= 1")
+    if jnp.ndim(params.w0) != 0 or jnp.ndim(params.forcing.T) != 1 or jnp.ndim(params.w_ref) != 1:
+        raise ValueError(
+            "disturbance.draw needs one run's unbatched params (scalar w0, 1-D forcing and w_ref); "
+            f"got w0 {jnp.shape(params.w0)}, forcing.T {jnp.shape(params.forcing.T)}"
+        )
+    return int(n)
+
+
+def _switches(s: Scenario, system: str) -> dict[str, Any]:
+    """Each disturbed leaf's switch (:func:`_on`: False, True or a traced bool); tanks never touch ``T``."""
+    temp_on = False if system == "tank" else _on(s.temperature_offset_sd, s.temperature_ar1_sd, s.seasonal_amplitude)
+    return {"T": temp_on, "DO": _on(s.do_events), "UIA": _on(s.uia_events),
+            "h": _on(s.h_rel_sd), "kmin": _on(s.kmin_rel_sd), "w0": _on(s.stocking_rel_sd)}
+
+
+def _broadcast(x, n: int) -> Array:
+    """``x`` with a leading axis ``n`` (a broadcast, the same values)."""
+    x = jnp.asarray(x)
+    return jnp.broadcast_to(x, (n, *x.shape))
+
+
 def draw(key: Array, params: env.EnvParams, scenario: Scenario, n: int, system: str) -> env.EnvParams:
     """``n`` disturbed copies of ``params`` under ``scenario`` (see the module docstring).
 
@@ -322,91 +406,27 @@ def draw(key: Array, params: env.EnvParams, scenario: Scenario, n: int, system: 
     Raises:
       ValueError: unknown system, n < 1, batched params or (for a concrete scenario) an invalid value.
     """
-    if system not in env.SYSTEMS:
-        raise ValueError(f"unknown system {system!r}; allowed: {list(env.SYSTEMS)}")
-    if not (isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n >= 1):
-        raise ValueError(f"number of disturbed copies n={n!r} must be a whole number >= 1")
-    n = int(n)
-    if jnp.ndim(params.w0) != 0 or jnp.ndim(params.forcing.T) != 1 or jnp.ndim(params.w_ref) != 1:
-        raise ValueError(
-            "disturbance.draw needs one run's unbatched params (scalar w0, 1-D forcing and w_ref); "
-            f"got w0 {jnp.shape(params.w0)}, forcing.T {jnp.shape(params.forcing.T)}"
-        )
+    n = _check_draw(params, n, system)
     if all(_is_concrete(x) for x in scenario[1:]):
         scenario = _check(scenario)
-    s = scenario
-    g = params.growth
-
-    tank = system == "tank"
-    temp_on = False if tank else _on(s.temperature_offset_sd, s.temperature_ar1_sd, s.seasonal_amplitude)
-    do_on = _on(s.do_events)
-    uia_on = _on(s.uia_events)
-    h_on, kmin_on, w0_on = _on(s.h_rel_sd), _on(s.kmin_rel_sd), _on(s.stocking_rel_sd)
-    forcing_touched = any(x is not False for x in (temp_on, do_on, uia_on))
+    on = _switches(scenario, system)
+    forcing_touched = any(on[name] is not False for name in ("T", "DO", "UIA"))
     n_days = params.forcing.T.shape[-1]
     if forcing_touched:
         n_days = max(n_days, params.w_ref.shape[-1])
-    T_nom = _extend(params.forcing.T, n_days)
-    DO_nom = _extend(params.forcing.DO, n_days)
-    UIA_nom = _extend(params.forcing.UIA, n_days)
+    nominal = {name: _extend(getattr(params.forcing, name), n_days) for name in ("T", "DO", "UIA")}
     streams = {kind: jax.random.fold_in(key, number) for kind, number in _STREAMS.items()}
 
-    def one(i):
-        k = {kind: jax.random.fold_in(stream, i) for kind, stream in streams.items()}
-
-        def temperature():
-            day = jnp.arange(n_days, dtype=jnp.float32)
-            f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
-            offset = f32(s.temperature_offset_sd) * jax.random.normal(k["temperature_offset"], (), jnp.float32)
-            phase = f32(s.seasonal_phase_day)
-            phase = jnp.where(
-                phase < 0, DAYS_PER_YEAR * jax.random.uniform(k["seasonal_phase"], (), jnp.float32), phase
-            )
-            seasonal = f32(s.seasonal_amplitude) * jnp.cos(2 * jnp.pi * (day - phase) / DAYS_PER_YEAR)
-            noise = _ar1(k["temperature_ar1"], n_days, s.temperature_ar1_sd, s.temperature_ar1_rho)
-            return jnp.clip(T_nom + offset + seasonal + noise, g.Tmin, g.Tmax)
-
-        def oxygen():
-            covers, levels = _episodes(k["oxygen"], n_days, s.do_events, s.do_event_days, s.do_low, s.do_high)
-            lowest = jnp.min(jnp.where(covers, levels[:, None], jnp.inf), axis=0)
-            return jnp.maximum(jnp.minimum(DO_nom, lowest), 0.0)
-
-        def ammonia():
-            covers, levels = _episodes(k["ammonia"], n_days, s.uia_events, s.uia_event_days, s.uia_low, s.uia_high)
-            highest = jnp.max(jnp.where(covers, levels[:, None], -jnp.inf), axis=0)
-            return jnp.maximum(jnp.maximum(UIA_nom, highest), 0.0)
-
-        return {
-            "T": _pick(temp_on, temperature, T_nom),
-            "DO": _pick(do_on, oxygen, DO_nom),
-            "UIA": _pick(uia_on, ammonia, UIA_nom),
-            "h": _pick(h_on, lambda: g.h * _lognormal(k["h"], s.h_rel_sd), g.h),
-            "kmin": _pick(kmin_on, lambda: g.kmin * _lognormal(k["kmin"], s.kmin_rel_sd), g.kmin),
-            "w0": _pick(
-                w0_on,
-                lambda: jnp.maximum(params.w_ref[0] * _lognormal(k["stocking"], s.stocking_rel_sd), g.w_floor),
-                params.w0,
-            ),
-        }
-
-    def broadcast(x):
-        x = jnp.asarray(x)
-        return jnp.broadcast_to(x, (n, *x.shape))
-
-    out = jax.tree_util.tree_map(broadcast, params)
-    if all(x is False for x in (temp_on, do_on, uia_on, h_on, kmin_on, w0_on)):
+    out = jax.tree_util.tree_map(lambda x: _broadcast(x, n), params)
+    if all(x is False for x in on.values()):
         return out  # nothing active: the nominal values, bit for bit
-    drawn = jax.vmap(one)(jnp.arange(n, dtype=jnp.uint32))
+    drawn = jax.vmap(lambda i: _cage(i, streams, scenario, on, nominal, params))(jnp.arange(n, dtype=jnp.uint32))
 
-    def take(name, on, nominal):
-        return nominal if on is False else drawn[name]
+    def take(name, nominal_n):
+        return nominal_n if on[name] is False else drawn[name]
 
     forcing = out.forcing
     if forcing_touched:
-        forcing = forcing._replace(
-            T=take("T", temp_on, broadcast(T_nom)),
-            DO=take("DO", do_on, broadcast(DO_nom)),
-            UIA=take("UIA", uia_on, broadcast(UIA_nom)),
-        )
-    coefficients = out.growth._replace(h=take("h", h_on, out.growth.h), kmin=take("kmin", kmin_on, out.growth.kmin))
-    return out._replace(forcing=forcing, growth=coefficients, w0=take("w0", w0_on, out.w0))
+        forcing = forcing._replace(**{name: take(name, _broadcast(nominal[name], n)) for name in ("T", "DO", "UIA")})
+    coefficients = out.growth._replace(h=take("h", out.growth.h), kmin=take("kmin", out.growth.kmin))
+    return out._replace(forcing=forcing, growth=coefficients, w0=take("w0", out.w0))

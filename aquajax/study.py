@@ -145,42 +145,65 @@ def shared_baselines(jobs: list[Job]) -> list[dict[str, suite.Result]]:
     device, each taking the next call left. They do not depend on training."""
     first = [jax.tree_util.tree_map(lambda x, n=job.setup.seeds: x[::n], config.batch(job.setup)[0])
              for job in jobs]
+    tasks = _baseline_tasks(jobs, first)
+    solved = _on_devices(tasks, lambda task, device: _solve_task(jobs, first, task, device))
+    return _results_per_job(jobs, tasks, solved)
+
+
+def _baseline_problems(jobs: list[Job], first: list, name: str) -> dict:
+    """Baseline ``name``'s distinct problems, per grid (None for a baseline that reads none):
+    grid -> [[(job, point) sharing one problem], ...], in order of first use. ``first``: each
+    job's TrainParams of its first seed's points."""
+    uses_grid = name in GRID_BASELINES
+    problems: dict = {}  # (grid, point key) -> [(job, point)]
+    for j, (job, p) in enumerate(zip(jobs, first, strict=True)):
+        if name in job.setup.baselines.names:
+            grid = job.setup.static.grid if uses_grid else None
+            for i in range(np.shape(p.agent.gamma)[0]):
+                problems.setdefault((grid, _point_key(p, i, uses_grid)), []).append((j, i))
+    by_grid: dict = {}
+    for (grid, _), users in problems.items():
+        by_grid.setdefault(grid, []).append(users)
+    return by_grid
+
+
+def _baseline_tasks(jobs: list[Job], first: list) -> list[tuple]:
+    """The baseline calls: (names, grid or None, groups), ``groups`` the distinct problems of
+    :func:`_baseline_problems`; the table search joins the table DP's call when their problems
+    are the same (one call, the DP solved once)."""
     tasks = []  # (names, grid or None, [[(job, point) sharing one problem], ...])
     for name in dict.fromkeys(n for job in jobs for n in job.setup.baselines.names):
-        uses_grid = name in GRID_BASELINES
-        problems: dict = {}  # (grid, point key) -> [(job, point)]
-        for j, (job, p) in enumerate(zip(jobs, first, strict=True)):
-            if name in job.setup.baselines.names:
-                grid = job.setup.static.grid if uses_grid else None
-                for i in range(np.shape(p.agent.gamma)[0]):
-                    problems.setdefault((grid, _point_key(p, i, uses_grid)), []).append((j, i))
-        by_grid: dict = {}
-        for (grid, _), users in problems.items():
-            by_grid.setdefault(grid, []).append(users)
-        for grid, groups in by_grid.items():
+        for grid, groups in _baseline_problems(jobs, first, name).items():
             same = [k for k, (_, g, other) in enumerate(tasks) if g == grid and grid is not None and other == groups]
             if same:  # the table search of the table DP's problems: one call, the DP solved once
                 names, _, _ = tasks[same[0]]
                 tasks[same[0]] = (names + (name,), grid, groups)
             else:
                 tasks.append(((name,), grid, groups))
+    return tasks
 
-    def solve(task, device) -> dict[str, suite.Result]:
-        names, grid, groups = task
-        setup, static = jobs[groups[0][0][0]].setup, jobs[groups[0][0][0]].setup.static
-        pick = [users[0] for users in groups]
-        with jax.default_device(device):
-            env_params = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[
-                jax.tree_util.tree_map(lambda x, i=i: x[i], first[j].env) for j, i in pick])
-            gamma = jnp.stack([first[j].agent.gamma[i] for j, i in pick])
-            results = suite.run(setup.baselines._replace(names=names), env_params, gamma, static.env,
-                                grid or static.grid, static.episode_end, static.max_steps)
-        for name, result in results.items():
-            log.info(f"[aquajax] baseline {name}: {len(pick)} distinct problems in {result.seconds:.1f} s")
-        return results
 
-    # Each device's thread takes the next unsolved task, the grid-free baselines (one large
-    # problem each) first, so that the devices finish together.
+def _solve_task(jobs: list[Job], first: list, task: tuple, device) -> dict[str, suite.Result]:
+    """One call of :func:`_baseline_tasks` on ``device``: name -> Result over one point of each
+    of its distinct problems (the first user's), in the order of its groups."""
+    names, grid, groups = task
+    setup, static = jobs[groups[0][0][0]].setup, jobs[groups[0][0][0]].setup.static
+    pick = [users[0] for users in groups]
+    with jax.default_device(device):
+        env_params = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *[
+            jax.tree_util.tree_map(lambda x, i=i: x[i], first[j].env) for j, i in pick])
+        gamma = jnp.stack([first[j].agent.gamma[i] for j, i in pick])
+        results = suite.run(setup.baselines._replace(names=names), env_params, gamma, static.env,
+                            grid or static.grid, static.episode_end, static.max_steps)
+    for name, result in results.items():
+        log.info(f"[aquajax] baseline {name}: {len(pick)} distinct problems in {result.seconds:.1f} s")
+    return results
+
+
+def _on_devices(tasks: list[tuple], solve) -> list:
+    """``solve(task, device)`` of every task, in task order, on all local devices at once: each
+    device's thread takes the next unsolved task, the grid-free baselines (one large problem
+    each) first, so that the devices finish together."""
     devices = jax.local_devices()
     waiting = sorted(range(len(tasks)), key=lambda k: tasks[k][1] is not None)
     lock, solved = threading.Lock(), [None] * len(tasks)
@@ -195,6 +218,22 @@ def shared_baselines(jobs: list[Job]) -> list[dict[str, suite.Result]]:
 
     with ThreadPoolExecutor(max_workers=len(devices)) as pool:
         list(pool.map(work, devices))
+    return solved
+
+
+def _rows(result: suite.Result, take: np.ndarray) -> suite.Result:
+    """``result`` (one row per distinct problem) at the rows ``take``; ``seconds`` unchanged."""
+    pick = lambda x: np.asarray(x)[take]  # noqa: E731
+    return suite.Result(
+        rollout=jax.tree_util.tree_map(pick, result.rollout),
+        metrics={k: pick(v) for k, v in result.metrics.items()},
+        objective=pick(result.objective), seconds=result.seconds,
+        extra={k: pick(v) for k, v in result.extra.items()})
+
+
+def _results_per_job(jobs: list[Job], tasks: list[tuple], solved: list) -> list[dict[str, suite.Result]]:
+    """Each job's baselines (name -> Result over its points, in point order, names in the job's
+    order) from the calls' results ``solved`` (one per task, a row per distinct problem)."""
     found: list[dict] = [{} for _ in jobs]
     for (names, _, groups), results in zip(tasks, solved, strict=True):
         for name in names:
@@ -206,14 +245,7 @@ def shared_baselines(jobs: list[Job]) -> list[dict[str, suite.Result]]:
         job_results = {}
         for name, entries in per_name.items():
             entries.sort(key=lambda e: e[0])
-            result = entries[0][2]
-            take = np.array([u for _, u, _ in entries])
-            pick = lambda x, take=take: np.asarray(x)[take]  # noqa: E731
-            job_results[name] = suite.Result(
-                rollout=jax.tree_util.tree_map(pick, result.rollout),
-                metrics={k: pick(v) for k, v in result.metrics.items()},
-                objective=pick(result.objective), seconds=result.seconds,
-                extra={k: pick(v) for k, v in result.extra.items()})
+            job_results[name] = _rows(entries[0][2], np.array([u for _, u, _ in entries]))
         out.append({name: job_results[name] for name in jobs[j].setup.baselines.names if name in job_results})
     return out
 
