@@ -129,6 +129,8 @@ def _plain_value_iteration(model: dp.TableModel, gamma, n_wbins, sweeps=2000):
     nxt_tb = np.minimum(tb + (1 - same).astype(int), n_tbins - 1)
     for _ in range(sweeps):
         q = np.sum(weight * (r + gamma * go * v[nxt_tb, nw]), -1) / np.maximum(weight.sum(-1), 1)
+        if np.array_equal(q.max(-1), v):  # a fixed point: every further sweep gives this q again
+            break
         v = q.max(-1)
     return q
 

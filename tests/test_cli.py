@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from aquajax import cli, config
+from aquajax.baselines import suite
 
 TINY = ["train.episodes=20", "train.seeds=2", "train.chunk=10", "output.progress=false"]
 NO_BASELINES = ["baselines=[]"]
@@ -163,7 +164,8 @@ EVERY_OUTPUT = ["discretise.w_max=100"]
 SHORT = ["reference.last_day=41", "discretise.w_max=60", "output.figures=false"]
 
 
-def _check_every_output(out, console):
+def _check_every_output(out, console, first="oracle"):
+    """Every output file of a run whose first baseline is ``first``, and its console summary."""
     for name in ("metrics.json", "q_tables.npz", "schedule.csv", "growth.png", "policy_improvement.png",
                  "baselines.json", "baselines_schedule.csv"):
         assert (out / name).is_file(), name
@@ -179,12 +181,12 @@ def _check_every_output(out, console):
     assert tables["q"].shape[0] == 2
     assert tables["policy_changes"].shape == (2, 20)
     assert "outputs in" in console
-    assert "oracle (open loop)" in console and "Q-learning (2 seeds)" in console
+    assert suite.LABELS[first] in console and "Q-learning (2 seeds)" in console
     assert "[aquajax] MAPE " in console and ".:" not in console  # one run: no directory label
     assert "Table 4" not in console  # a run on the user's own curve is set beside no paper row
     header = (out / "baselines_schedule.csv").read_text().splitlines()[0].split(",")
-    assert header[:5] == ["day", "reference_weight_g", "oracle_weight_g", "oracle_feeding_level",
-                          "oracle_temperature_C"]
+    assert header[:5] == ["day", "reference_weight_g", f"{first}_weight_g", f"{first}_feeding_level",
+                          f"{first}_temperature_C"]
 
 
 def _check_baselines_json(out):
@@ -202,12 +204,13 @@ def _check_baselines_json(out):
     assert len(metrics["objective"]["per_seed"]) == 2 and len(metrics["dp_agreement"]["per_seed"]) == 2
 
 
-def _check_switched_off(out, none):
+def _check_switched_off(out, none, names=("oracle", "farm_table")):
     payload = json.loads((out / "baselines.json").read_text())
-    assert list(payload["baselines"]) == ["oracle", "farm_table"]
+    assert list(payload["baselines"]) == list(names)
     assert "dp_agreement_mean" not in payload
     assert "dp_agreement" not in json.loads((out / "metrics.json").read_text())
-    assert not (none / "baselines.json").exists() and not (none / "baselines_schedule.csv").exists()
+    if none is not None:
+        assert not (none / "baselines.json").exists() and not (none / "baselines_schedule.csv").exists()
 
 
 @pytest.mark.e2e
@@ -221,16 +224,14 @@ def test_cli_end_to_end_writes_every_output(tmp_path):
 
 
 def test_a_run_writes_every_output(tmp_path, caplog):
-    """In process, with two baselines (each solver compiles for seconds): every output, then none
-    of the baselines' files without them. Every baseline's fields: test_baselines_json_has_every_promised_field."""
+    """In process, with the farm table alone (a solver baseline compiles for 10 s or more; every
+    baseline's fields are checked end to end: test_baselines_json_has_every_promised_field)."""
     ref = tmp_path / "ref.csv"
     ref.write_text(REF_CSV)
     caplog.set_level(logging.INFO, logger="aquajax")
-    out, none = tmp_path / "run", tmp_path / "none"
-    _train(TINY + EVERY_OUTPUT + [f"reference.path={ref}", "baselines=[oracle,farm_table]"], out)
-    _check_every_output(out, caplog.text)
-    _train(TINY + NO_BASELINES + SHORT, none)
-    _check_switched_off(out, none)
+    _train(TINY + EVERY_OUTPUT + [f"reference.path={ref}", "baselines=[farm_table]"], tmp_path / "run")
+    _check_every_output(tmp_path / "run", caplog.text, first="farm_table")
+    _check_switched_off(tmp_path / "run", None, names=["farm_table"])
 
 
 @pytest.mark.e2e

@@ -77,7 +77,8 @@ EXTREME = _only(temperature_offset_sd=5.0, temperature_ar1_sd=5.0, temperature_a
 
 
 @pytest.mark.parametrize("system", ["cage", "tank"])
-@pytest.mark.parametrize("name", [*disturbance.NAMES, "extreme"])
+@pytest.mark.parametrize("name", [  # each kind alone is slow (a compilation each, 2-8 s): `all` draws every kind
+    *(n if n in ("none", "all") else pytest.param(n, marks=pytest.mark.slow) for n in disturbance.NAMES), "extreme"])
 def test_draws_respect_their_bounds(name, system):
     s = EXTREME if name == "extreme" else _scenario(name)
     params = CAGE if system == "cage" else TANK
