@@ -5,7 +5,7 @@
 #   make test-all   make test, then make test-e2e: the whole suite, no test run twice (what .ci/run runs)
 #   make test-e2e   the tests make test leaves out: e2e (each starts a process: the command lines, kill and
 #                   resume, the launchers, the notebooks, the study's and bench's pinned workers) and slow
-#                   (long science checks); test-slow runs the slow ones alone
+#                   (long in process: science checks, 10 s or more of compilation); test-slow: the slow ones
 #   make setup      create .venv and install the locked versions (requirements.lock), then aquajax itself
 #   make bench      aquajax-bench;  make repro  the paper's study (scripts/repro.sh);  make lint  ruff
 #   make clean      remove outputs/, multirun/ and pytest's cache

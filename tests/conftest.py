@@ -5,7 +5,8 @@ Two tiers (markers in pyproject.toml):
 - ``make test``: ``-m "not e2e and not slow"``, in-process tests on small shapes (under 5 minutes on 2 cores).
 - ``make test-all``: everything, also ``e2e`` (a test that starts a process: the command lines as the
   user runs them, kill and resume, the launchers, the notebooks, the study's and bench's pinned
-  workers) and ``slow`` (long science checks).
+  workers) and ``slow`` (long in process: a science check, or one that compiles for 10 s or more,
+  such as the solver baselines on a trained run).
 
 Isolation, for every test and every process a test starts (they inherit the environment):
 

@@ -73,6 +73,7 @@ def test_oracle_agrees_with_scipy_on_a_short_horizon():
                                                                                           rel=1e-4)
 
 
+@pytest.mark.slow  # the exact solver compiled eagerly (about 12 s): make test-all
 def test_oracle_recovers_a_reachable_reference_exactly():
     """Hand-derived: with no feed penalty and a reference grown at f = 0.5, feeding 0.5 every day
     tracks it exactly (objective 0), and nothing else does."""
@@ -160,6 +161,7 @@ def test_dp_value_bounds_every_table_policy():
         assert np.any(v < v_star - 1e-2)
 
 
+@pytest.mark.slow  # two DPs and the rollouts compiled (about 13 s): make test-all
 def test_fine_dp_beats_every_constant_action_and_the_table_dp():
     params, cfg, grid, g = _table_setup()
     w_grid = dp.fine_grid(params.w_ref, 0.25, 0.5, 1.5)

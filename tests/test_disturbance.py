@@ -77,8 +77,9 @@ EXTREME = _only(temperature_offset_sd=5.0, temperature_ar1_sd=5.0, temperature_a
 
 
 @pytest.mark.parametrize("system", ["cage", "tank"])
-@pytest.mark.parametrize("name", [  # each kind alone is slow (a compilation each, 2-8 s): `all` draws every kind
-    *(n if n in ("none", "all") else pytest.param(n, marks=pytest.mark.slow) for n in disturbance.NAMES), "extreme"])
+@pytest.mark.parametrize("name", [  # a compilation each (2-8 s): `all`, every kind at once, in make test
+    *(n if n == "all" else pytest.param(n, marks=pytest.mark.slow) for n in disturbance.NAMES),
+    pytest.param("extreme", marks=pytest.mark.slow)])
 def test_draws_respect_their_bounds(name, system):
     s = EXTREME if name == "extreme" else _scenario(name)
     params = CAGE if system == "cage" else TANK
@@ -167,6 +168,7 @@ def test_oxygen_and_ammonia_episodes():
     assert np.all(np.isfinite(sig)) and sig.min() >= 0 and sig.max() <= 1
 
 
+@pytest.mark.slow  # five draws compiled (about 15 s): make test-all
 def test_tank_ignores_temperature_and_short_forcing_is_extended():
     s = _scenario("all")
     tank = DRAW(KEY, TANK, s, 64, "tank")
@@ -185,6 +187,7 @@ def test_tank_ignores_temperature_and_short_forcing_is_extended():
     assert DRAW(KEY, short, _scenario("coefficients"), 4, "tank").forcing.DO.shape == (4, 1)
 
 
+@pytest.mark.slow  # four draws compiled (about 20 s): make test-all
 def test_kinds_draw_independently_and_cages_do_not_depend_on_n():
     s = _scenario("all")
     full = DRAW(KEY, CAGE, s, 64, "cage")
@@ -198,6 +201,7 @@ def test_kinds_draw_independently_and_cages_do_not_depend_on_n():
         assert np.array_equal(np.asarray(x), np.asarray(y)[:8]), path
 
 
+@pytest.mark.slow  # two draws compiled (about 9 s): make test-all
 def test_traced_scenario_numbers_under_jit():
     s = _scenario("all")
 
@@ -250,6 +254,7 @@ def test_draw_rejects_bad_arguments():
             disturbance.draw(**args)
 
 
+@pytest.mark.slow  # about 12 s: make test-all
 def test_every_name_composes_and_resolves():
     assert set(disturbance.NAMES) == {p.stem for p in (config.conf_dir() / "disturbance").glob("*.yaml")}
     for name in disturbance.NAMES:

@@ -124,6 +124,7 @@ def test_batched_shapes_and_determinism():
     np.testing.assert_array_equal(train.tables(alone)[0], q[2])
 
 
+@pytest.mark.slow  # about 9 s: make test-all
 def test_several_envs_average_duplicate_updates():
     """Two envs that always act alike write each entry with the mean of two equal TD errors,
     so a 2-env run with eps0 = 0 equals the 1-env run."""
@@ -137,6 +138,7 @@ def test_several_envs_average_duplicate_updates():
     assert np.count_nonzero(np.asarray(one.learner.q)) > 0
 
 
+@pytest.mark.slow  # about 9 s: make test-all
 def test_several_envs_differ_and_learn():
     static, params = _setup(episodes=30, n_envs=8)
     key = jax.random.PRNGKey(3)[None]
@@ -161,6 +163,7 @@ def test_no_retrace_across_hyperparameters():
         chunk(init(keys, b), b)
 
 
+@pytest.mark.slow  # about 13 s: make test-all
 def test_fit_stops_early_and_reports_episodes():
     static, params = _setup(patience=3, episodes=400, chunk=20)
     keys = jax.random.split(jax.random.PRNGKey(1), 4)
@@ -211,6 +214,7 @@ def test_patience_is_a_leaf_per_run():
     assert episodes[0] < episodes[1] < episodes[2] == 300
 
 
+@pytest.mark.slow  # about 13 s: make test-all
 def test_env_steps_count_the_steps_taken():
     """last_bins episodes end early: the step count is the plain loop's, not episodes x max_steps."""
     static, params = _setup(episode_end="last_bins", max_steps=80, dw=5.0, timing="previous", episodes=60)
@@ -226,6 +230,7 @@ def test_env_steps_count_the_steps_taken():
     [dict(patience=2), dict(episode_end="last_bins", max_steps=80, timing="previous"),
      dict(patience=3, stop_on="plan"), dict(n_envs=3)],
 )
+@pytest.mark.slow  # about 17 s a case: make test-all
 def test_padded_grids_train_like_each_grid_alone(kwargs):
     """Runs of two resolutions in one padded call equal each resolution trained alone, bit for bit."""
     static_a, params = _setup(episodes=100, chunk=25, **kwargs)
@@ -248,6 +253,7 @@ def test_padded_grids_train_like_each_grid_alone(kwargs):
     np.testing.assert_array_equal(state.episode, np.concatenate([alone_a.episode, alone_b.episode]))
 
 
+@pytest.mark.slow  # about 16 s a case: make test-all
 @pytest.mark.parametrize("kwargs", [dict(patience=2), dict(n_envs=3), dict(episode_end="last_bins", max_steps=80)])
 def test_results_do_not_depend_on_the_number_of_devices(kwargs):
     """3 runs on the suite's 2 host devices (padded to 4) equal the same 3 runs on one device."""
@@ -262,6 +268,7 @@ def test_results_do_not_depend_on_the_number_of_devices(kwargs):
     assert two.state.learner.q.shape[1] == 3
 
 
+@pytest.mark.slow  # about 36 s of compilation: make test-all
 def test_stopped_runs_leave_the_batch_with_the_same_results(tmp_path, monkeypatch):
     """Compaction (stopped runs leave the working batch) changes no run's result, nor a resume."""
     sizes = []
