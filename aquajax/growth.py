@@ -21,6 +21,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from aquajax import exactmath
+
 Array = jax.Array
 
 INTEGRATORS = ("euler", "rk4")
@@ -148,7 +150,7 @@ def tau(T: Array, params: GrowthParams) -> Array:
     above = (T - p.Topt) / jnp.where(p.swap_tau_denominators > 0, p.Topt - p.Tmin, p.Tmax - p.Topt)
     below = (p.Topt - T) / jnp.where(p.swap_tau_denominators > 0, p.Tmax - p.Topt, p.Topt - p.Tmin)
     x = jnp.where(T > p.Topt, above, below)
-    return jnp.exp(-p.kappa * x**4)
+    return exactmath.exp(-p.kappa * x**4)
 
 
 def sigma(DO: Array, params: GrowthParams) -> Array:
@@ -169,7 +171,7 @@ def v(UIA: Array, params: GrowthParams) -> Array:
 
 def k(T: Array, params: GrowthParams) -> Array:
     """Coefficient of fasting catabolism k(T), g^(1-n)/day."""
-    return params.kmin * jnp.exp(params.j * (T - params.Tmin))
+    return params.kmin * exactmath.exp(params.j * (T - params.Tmin))
 
 
 def psi(f: Array, T: Array, DO: Array, params: GrowthParams) -> Array:
@@ -184,8 +186,10 @@ def growth_rate(
     """dw/dt in g/day (eq. 1) for weight ``w`` (g) and feeding level ``f`` in (0, 1]."""
     check_inputs(w=w, f=f, T=T, DO=DO, UIA=UIA)
     p = params
-    log_w = jnp.log(jnp.maximum(w, p.w_floor))  # w^m as exp(m log w): vectorised, unlike a power
-    return psi(f, T, DO, p) * v(UIA, p) * jnp.exp(p.m * log_w) - k(T, p) * jnp.exp(p.n * log_w)
+    # w^m as exp(m log w): vectorised, unlike a power; exactmath's exp and log give each run the
+    # same bits in any batch (jnp's do not, see aquajax.exactmath).
+    log_w = exactmath.log(jnp.maximum(w, p.w_floor))
+    return psi(f, T, DO, p) * v(UIA, p) * exactmath.exp(p.m * log_w) - k(T, p) * exactmath.exp(p.n * log_w)
 
 
 def integrate(

@@ -18,6 +18,7 @@ import chex
 import jax
 import jax.numpy as jnp
 
+from aquajax import exactmath
 from aquajax.kernels import row_argmax, row_max
 
 Array = jax.Array
@@ -49,8 +50,11 @@ def toward(q_sa: Array, target: Array, alpha: Array) -> Array:
 
 
 def greedy_probability(episode: Array, eps0: Array, t_eps: Array) -> Array:
-    """Probability of acting greedily in ``episode``: 1 - eps0 * exp(-episode / t_eps)."""
-    return 1.0 - eps0 * jnp.exp(-episode / t_eps)
+    """Probability of acting greedily in ``episode``: 1 - eps0 * exp(-episode / t_eps).
+
+    The exp is :func:`aquajax.exactmath.exp`: ``jnp.exp`` of a batch of 5 runs rounds differently
+    from a batch of 8, and one ulp here moves an explored action once in a while."""
+    return 1.0 - eps0 * exactmath.exp(-episode / t_eps)
 
 
 def epsilon_greedy(q_s: Array, u: Array, p_greedy: Array) -> Array:
