@@ -72,6 +72,7 @@ def test_splitmix_stream():
     assert fastloop.splitmix64(0x9E3779B97F4A7C15) == 0xE220A8397B1DCDAF  # splitmix64's first output, seed 0
 
 
+@pytest.mark.e2e  # compiles benchmarks/loop.c with cc and runs it
 @pytest.mark.parametrize(
     "overrides",
     [
