@@ -103,11 +103,11 @@ def train_from_config(cfg: DictConfig, outdir: Path, stop: _StopRequest | None =
     if _prepare(outdir, setup, bool(cfg.get("resume", False)), bool(cfg.get("overwrite", False))) == "complete":
         log.info(f"[aquajax] {outdir} already holds the complete results of this configuration; nothing to do")
         return []
-    runs = setup.seeds * len(config.grid_points(setup))
+    # Trained in this process (runner.fit), so that a kill leaves one checkpoint.npz and nothing running;
+    # the pinned-process path (runner.fit_in_processes) is aquajax-study's and aquajax-bench's.
     results, info = pipeline.run(setup, progress=bool(cfg.output.progress), checkpoint=outdir / checkpoint.FILENAME,
                                  should_stop=stop.requested if stop else None,
-                                 after_training=stop.training_done if stop else None,
-                                 processes=runner.process_count(runs))
+                                 after_training=stop.training_done if stop else None)
     extra = {"provenance": provenance.collect(), "config": OmegaConf.to_container(cfg, resolve=True)}
     index = write_outputs(setup, results, info, outdir, figures=bool(cfg.output.figures), extra=extra)
     for line in summary_lines(index, setup.seeds):
