@@ -9,7 +9,7 @@ stopped runs) and their placement. :func:`fit` trains a batch in jitted chunks o
 - **Devices**: the batch is cut into parts of at most :data:`PART_RUNS` runs over the local
   devices (on a CPU the command lines make one per core, :mod:`aquajax.devices`), their chunks
   dispatched asynchronously so that the devices work at once.
-- **Pinned processes** (``processes`` > 1, the commands' default on a multi-core CPU: see
+- **Pinned processes** (``processes`` > 1, aquajax-study's and aquajax-bench's default on a multi-core CPU: see
   :func:`process_count`): the runs are shared over that many processes of a
   ``concurrent.futures.ProcessPoolExecutor``, each pinned to one core before JAX starts (one
   device), each training its share with :func:`fit`, and joined. On a CPU, XLA runs the
