@@ -87,8 +87,8 @@ def log(x: Array) -> Array:
     z = u * u
     u3 = z * u
     a, b, c = (row[0] * u for row in _LOG_POLY)
-    a, b, c = ((row[1] + t) * u for row, t in zip(_LOG_POLY, (a, b, c)))
-    a, b, c = (row[2] + t for row, t in zip(_LOG_POLY, (a, b, c)))
+    a, b, c = ((row[1] + t) * u for row, t in zip(_LOG_POLY, (a, b, c), strict=True))
+    a, b, c = (row[2] + t for row, t in zip(_LOG_POLY, (a, b, c), strict=True))
     y = (c + (b + a * u3) * u3) * u3
     y = ((u - np.float32(0.5) * z) + (y + _LN2_LO * e)) + _LN2_HI * e
     y = jnp.where(x32 > 0, y, np.float32(np.nan))

@@ -47,8 +47,8 @@ RUN, EPISODES = 238, 150
 
 @pytest.fixture(scope="module")
 def tank():
-    cfg = config.compose(["system=tank", "mdp=tuned", "agent.eps0=0.9", "agent.t_eps=1500", f"train.episodes={EPISODES}",
-                          f"train.seeds={RUN + 1}", "baselines=[]"])
+    cfg = config.compose(["system=tank", "mdp=tuned", "agent.eps0=0.9", "agent.t_eps=1500",
+                          f"train.episodes={EPISODES}", f"train.seeds={RUN + 1}", "baselines=[]"])
     setup = config.resolve(cfg)
     params, keys, _ = config.batch(setup)
 
