@@ -65,6 +65,12 @@ class EnvConfig(NamedTuple):
         return self.max_steps or self.horizon
 
 
+def with_episode_end(config: EnvConfig, episode_end: str, max_steps: int | None) -> EnvConfig:
+    """``config`` whose episodes end as ``episode_end`` says (``max_steps``: the ``last_bins`` cap;
+    None or ignored for ``fixed``: the culture period)."""
+    return config._replace(episode_end=episode_end, max_steps=0 if episode_end == "fixed" else max_steps or 0)
+
+
 class Harvest(NamedTuple):
     """When a ``last_bins`` episode terminates: once ``floor((w - w_min) / dw) >= w_bin`` at a
     step ``>= t_step`` (the last weight and time bin of a grid, :func:`aquajax.discretise.harvest`)."""

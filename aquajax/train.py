@@ -112,8 +112,7 @@ def table_states(static: TrainStatic) -> int:
 
 def episode_config(static: TrainStatic) -> env.EnvConfig:
     """The environment the trainer steps: ``static.env`` with the training episode's end."""
-    max_steps = 0 if static.episode_end == "fixed" else static.max_steps
-    return static.env._replace(episode_end=static.episode_end, max_steps=max_steps)
+    return env.with_episode_end(static.env, static.episode_end, static.max_steps)
 
 
 def stop_memory(static: TrainStatic) -> str:

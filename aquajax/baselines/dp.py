@@ -75,7 +75,7 @@ def table_model(
     the step into the end of the culture period; with "last_bins" the harvest on the grid's
     last time and weight bin, and the ``max_steps`` cap (a finite horizon: no value beyond it).
     """
-    config = config._replace(episode_end=episode_end, max_steps=0 if episode_end == "fixed" else max_steps or 0)
+    config = env.with_episode_end(config, episode_end, max_steps)
     params = env.with_harvest(params, discretise.harvest(grid))
     frac = (jnp.arange(weights_per_bin) + 0.5) / weights_per_bin
     w = grid.w_min + (jnp.arange(grid.n_wbins)[:, None] + frac) * grid.dw  # (Wb, Kw)
