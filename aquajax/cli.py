@@ -63,7 +63,8 @@ def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: 
             plots.save(plots.growth_figure(result, days, seed), where / "growth.png")
             plots.save(plots.policy_figure(result), where / "policy_improvement.png")
         index.append({"dir": str(where.relative_to(outdir)) or ".", "point": result.point,
-                      "mape_mean": summary["mape"]["mean"], "episodes_mean": summary["episodes"]["mean"],
+                      **{f"mape_{k}": summary["mape"][k] for k in ("mean", "std", "median", "iqr", "worst")},
+                      "episodes_mean": summary["episodes"]["mean"],
                       "versus_paper": report.paper_comparison(
                           dict(settings, reward=result.point.get("reward.kind", setup.reward)), summary)})
     if len(results) > 1:
@@ -114,7 +115,7 @@ def train_from_config(cfg: DictConfig, outdir: Path, stop: _StopRequest | None =
         log.info(line)
     if len(index) == 1:
         if results[0].baselines:
-            log.info(comparison_table(results[0]))
+            log.info(comparison_table(results[0], setup.learner))
     _record(outdir, setup, "complete")
     (outdir / checkpoint.FILENAME).unlink(missing_ok=True)
     log.info(f"[aquajax] trained {info.runs} runs, {info.env_steps:.3g} env steps in {info.seconds:.1f} s; "
@@ -123,14 +124,18 @@ def train_from_config(cfg: DictConfig, outdir: Path, stop: _StopRequest | None =
 
 
 def summary_lines(index: list[dict], seeds: int) -> list[str]:
-    """The console summary of a run's points (``write_outputs``'s index): each point's mean MAPE,
-    labelled by its subdirectory when there are several, and, for a run of the matching paper
-    experiment only, the paper's row beside it."""
+    """The console summary of a run's points (``write_outputs``'s index): each point's MAPE over
+    the seeds (mean +- std, median and interquartile range, worst seed), labelled by its
+    subdirectory when there are several, and, for a run of the matching paper experiment only,
+    the paper's row beside it."""
     lines = []
     for row in index:
         where = "" if row["dir"] == "." else f"{row['dir']}: "
-        lines.append(f"[aquajax] {where}MAPE {row['mape_mean']:.2f} % (mean over {seeds} seeds), "
-                     f"episodes {row['episodes_mean']:.0f}{'  ' + str(row['point']) if row['point'] else ''}")
+        low, high = row["mape_iqr"]
+        lines.append(f"[aquajax] {where}MAPE {row['mape_mean']:.2f} +- {row['mape_std']:.2f} % (mean +- std over "
+                     f"{seeds} seeds), median {row['mape_median']:.2f} % (IQR {low:.2f}-{high:.2f}), worst "
+                     f"{row['mape_worst']:.2f} %, episodes {row['episodes_mean']:.0f}"
+                     f"{'  ' + str(row['point']) if row['point'] else ''}")
     if len(index) == 1 and index[0].get("versus_paper"):
         lines.append(f"[aquajax] {index[0]['versus_paper']}")
     return lines
@@ -200,22 +205,35 @@ def _link_latest(outdir: Path, experiment: str, mdp: str | None) -> None:
         log.warning(f"[aquajax] could not point {link} at {target.name}: {err}")
 
 
-def comparison_table(result: pipeline.PointResult) -> str:
-    """Q-learning beside every baseline that ran: MAPE, final weight, food, FCR, objective, seconds."""
-    lines = ["[aquajax] Q-learning beside the baselines (same reference, system and reward; objective = "
-             "undiscounted training reward, higher is better):",
-             f"  {'policy':<24}{'MAPE %':>16}{'final g':>10}{'food g':>9}{'FCR':>7}{'objective':>11}{'s':>6}"]
+GAP_TO = ("oracle", "table_search", "dp")  # the yardsticks a learner's gap is given to, best first
+LEARNER_LABELS = {"q_learning": "Q-learning", "q_lambda": "Q(lambda)", "double_q": "double Q",
+                  "expected_sarsa": "expected SARSA", "dyna_q": "Dyna-Q"}  # console names; else the module's
+
+
+def comparison_table(result: pipeline.PointResult, learner: str = "q_learning") -> str:
+    """The learner beside every baseline that ran (MAPE, final weight, food, FCR, objective,
+    seconds), then its gap to the oracle, the best table (table search) and the table DP."""
     m = result.metrics
     n = len(m["mape"])
-    lines.append(f"  {f'Q-learning ({n} seeds)':<24}{np.mean(m['mape']):>8.2f} +- {np.std(m['mape']):<5.2f}"
-                 f"{np.mean(m['final_weight']):>10.1f}{np.mean(m['total_food']):>9.1f}{np.mean(m['fcr']):>7.3f}"
-                 f"{np.mean(result.objective):>11.3f}{'':>6}")
+    learner = LEARNER_LABELS.get(learner, learner)
+    lines = [f"[aquajax] {learner} beside the baselines (same reference, system and reward; objective = "
+             "undiscounted training reward, higher is better):",
+             f"  {'policy':<24}{'MAPE %':>16}{'median':>8}{'final g':>10}{'food g':>9}{'FCR':>7}{'objective':>11}"
+             f"{'s':>6}",
+             f"  {f'{learner} ({n} seeds)':<24}{np.mean(m['mape']):>8.2f} +- {np.std(m['mape']):<5.2f}"
+             f"{np.median(m['mape']):>8.2f}{np.mean(m['final_weight']):>10.1f}{np.mean(m['total_food']):>9.1f}"
+             f"{np.mean(m['fcr']):>7.3f}{np.mean(result.objective):>11.3f}{'':>6}"]
     for name, b in result.baselines.items():
         bm = b.metrics
-        lines.append(f"  {suite.LABELS[name]:<24}{bm['mape']:>8.2f}{'':8}{bm['final_weight']:>10.1f}"
+        lines.append(f"  {suite.LABELS[name]:<24}{bm['mape']:>8.2f}{'':16}{bm['final_weight']:>10.1f}"
                      f"{bm['total_food']:>9.1f}{bm['fcr']:>7.3f}{b.objective:>11.3f}{b.seconds:>6.1f}")
+    gaps = [f"to {suite.LABELS[name]} {np.mean(m['mape']) - result.baselines[name].metrics['mape']:+.2f} "
+            f"({np.mean(m['mape']) / result.baselines[name].metrics['mape']:.2f}x)"
+            for name in GAP_TO if name in result.baselines]
+    if gaps:
+        lines.append(f"  gap of the mean MAPE (percentage points, and ratio): {'; '.join(gaps)}")
     if result.dp_agreement is not None:
-        lines.append(f"  greedy actions equal to DP's on the states Q-learning visits: "
+        lines.append(f"  greedy actions equal to DP's on the states {learner} visits: "
                      f"{100 * np.mean(result.dp_agreement):.0f} % (mean over seeds)")
     return "\n".join(lines)
 

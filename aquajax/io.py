@@ -22,12 +22,16 @@ def best_seed(result: PointResult) -> int:
 
 
 def _stats(name: str, values) -> dict:
-    """{"mean", "std", "per_seed"} of ``values`` over the seeds where they are finite (see
-    :func:`metric_summary`)."""
+    """{"mean", "std", "median", "iqr", "worst", "per_seed"} of ``values`` over the seeds where
+    they are finite (see :func:`metric_summary`)."""
     x = np.asarray(values, float).ravel()
     ok = np.isfinite(x)
-    entry = {"mean": float(np.mean(x[ok])) if ok.any() else None,
-             "std": float(np.std(x[ok])) if ok.any() else None,
+    finite = x[ok]
+    entry = {"mean": float(np.mean(finite)) if ok.any() else None,
+             "std": float(np.std(finite)) if ok.any() else None,
+             "median": float(np.median(finite)) if ok.any() else None,
+             "iqr": [float(v) for v in np.percentile(finite, [25, 75])] if ok.any() else None,
+             "worst": float(np.max(finite)) if ok.any() else None,
              "per_seed": [float(v) if np.isfinite(v) else None for v in x]}
     if not ok.all():
         why = "final weight <= initial weight" if name == "fcr" else "not a finite number"
@@ -36,14 +40,19 @@ def _stats(name: str, values) -> dict:
 
 
 def metric_summary(result: PointResult) -> dict:
-    """{metric: {"mean", "std", "per_seed"}} over the seeds of one point.
+    """{metric: {"mean", "std", "median", "iqr", "worst", "per_seed"}} over the seeds of one point.
+
+    ``iqr`` is the interquartile range [25th, 75th percentile] (numpy's linear interpolation);
+    ``worst`` the largest value over the seeds (the worst seed for MAPE). Seeds are heavy-tailed
+    (a few fail at 40 % MAPE while most sit near 4 %), so the median and IQR say what a typical
+    seed does where the mean is moved by one.
 
     A value that is not finite is written as ``null`` (never JSON's invalid ``NaN``). The FCR of a
     seed whose fish did not gain weight is undefined (``metrics.fcr`` gives NaN): its
     ``per_seed`` entry is ``null``, ``mean`` and ``std`` are over the seeds where it is defined
     (``null`` if there are none), and an ``"undefined"`` field gives the reason and the count,
     e.g. ``"final weight <= initial weight for 1 of 2 seeds"``. Without undefined seeds the entry
-    is the usual {"mean", "std", "per_seed"}.
+    has no ``"undefined"`` field.
     """
 
     values = dict(result.metrics, episodes=result.episodes)
@@ -51,7 +60,7 @@ def metric_summary(result: PointResult) -> dict:
     out["objective"] = _stats("objective", result.objective)
     if result.dp_agreement is not None:
         out["dp_agreement"] = {k: v for k, v in _stats("dp_agreement", result.dp_agreement).items()
-                               if k != "std"}
+                               if k in ("mean", "per_seed")}
     out["converged"] = [bool(c) for c in result.converged]
     out["best_seed"] = best_seed(result)
     return out

@@ -12,8 +12,8 @@ When the runs are one of the paper's tables (``+experiment=paper_table4``, 5
 or 6; or ``--table``), the rows are keyed by that table's settings (Table 4:
 dw, dt, reward; Table 5: alpha, gamma; Table 6: t_eps), the paper's single-run
 value stands beside each of ours, and each conclusion the paper draws from the
-table is marked holds / does not hold / not resolved (within two standard
-errors) / not testable (the runs lack the rows it compares, or are not of the
+table is marked holds / does not hold / not resolved (a two-sided Mann-Whitney
+rank test over the seeds of both sides, p >= 0.05) / not testable (the runs lack the rows it compares, or are not of the
 paper's system), with the numbers that decide it. Any other directory gets the
 same table keyed by the settings that differ between its runs.
 
@@ -153,9 +153,14 @@ def _norm(v):
     return int(v) if float(v).is_integer() else round(float(v), 6)
 
 
+def _values(rows: list[Row], column: str, where: Callable[[tuple], bool]) -> list[float]:
+    """Every seed's value of ``column`` over the rows whose key matches ``where``."""
+    return [x for r in rows if where(r.key) for x in r.ours[column]["per_seed"] if x is not None]
+
+
 def _mean(rows: list[Row], column: str, where: Callable[[tuple], bool]) -> tuple[float, float, int]:
     """Mean over the matching rows' seeds, its standard error, and the number of seeds."""
-    values = [x for r in rows if where(r.key) for x in r.ours[column]["per_seed"] if x is not None]
+    values = _values(rows, column, where)
     if not values:
         return math.nan, math.nan, 0
     n = len(values)
@@ -165,6 +170,10 @@ def _mean(rows: list[Row], column: str, where: Callable[[tuple], bool]) -> tuple
 
 
 HOLDS, FAILS, UNRESOLVED, UNTESTABLE = "holds", "does not hold", "not resolved", "not testable"
+# A claim "a < b" is judged by a two-sided Mann-Whitney U (Wilcoxon rank-sum) test over the seeds of
+# both sides, at this level: a rank test, so that one failed seed (MAPE 40 % where the others sit
+# near 4 %) cannot decide a verdict as it moves a mean.
+SIGNIFICANCE = 0.05
 
 
 class Conclusion(NamedTuple):
@@ -172,25 +181,35 @@ class Conclusion(NamedTuple):
     test: Callable[[list[Row]], tuple[str, str]]  # -> (verdict, numbers that decide it)
 
 
-def _less(rows, column, a, b, label_a, label_b):
-    """Verdict on "mean ``column`` over rows matching ``a`` < over rows matching ``b``".
+def rank_test(a: list[float], b: list[float]) -> tuple[float, float]:
+    """(P(a < b) + P(a = b) / 2 over all pairs, two-sided p-value) of the Mann-Whitney U test
+    (scipy.stats.mannwhitneyu: exact for small samples without ties, else the normal
+    approximation with the tie correction)."""
+    from scipy.stats import mannwhitneyu
 
-    Differences within two standard errors of the difference (over seeds) are
-    "not resolved" rather than a verdict either way; without runs on either side the claim is
-    "not testable".
+    u_a = mannwhitneyu(a, b, alternative="two-sided")
+    return 1.0 - u_a.statistic / (len(a) * len(b)), float(u_a.pvalue)
+
+
+def _less(rows, column, a, b, label_a, label_b):
+    """Verdict on "``column`` over the seeds of rows matching ``a`` is lower than over ``b``".
+
+    Judged by :func:`rank_test` at :data:`SIGNIFICANCE`: "holds" or "does not hold" when the
+    seeds of one side rank significantly lower, else "not resolved"; without runs on either side
+    the claim is "not testable". The evidence gives each side's median and mean +- standard error.
     """
-    ma, sa, na = _mean(rows, column, a)
-    mb, sb, nb = _mean(rows, column, b)
-    missing = [label for label, n in ((label_a, na), (label_b, nb)) if n == 0]
+    va, vb = _values(rows, column, a), _values(rows, column, b)
+    missing = [label for label, v in ((label_a, va), (label_b, vb)) if not v]
     if missing:
         return UNTESTABLE, f"No runs of {' or '.join(missing)} to compare"
-    if column == "episodes" and ma == mb and sa == sb == 0:  # no run stopped early: nothing to compare
-        return UNTESTABLE, f"Every run trained the same {ma:.0f} episodes (none stopped early)"
-    if not abs(ma - mb) > 2 * math.hypot(sa, sb):
-        verdict = UNRESOLVED
-    else:
-        verdict = HOLDS if ma < mb else FAILS
-    return verdict, f"{LABELS[column]} {label_a} {ma:.2f} +- {sa:.2f} (s.e.) vs {label_b} {mb:.2f} +- {sb:.2f}"
+    if column == "episodes" and len(set(va) | set(vb)) == 1:  # no run stopped early: nothing to compare
+        return UNTESTABLE, f"Every run trained the same {va[0]:.0f} episodes (none stopped early)"
+    lower, p = rank_test(va, vb)
+    verdict = UNRESOLVED if p >= SIGNIFICANCE else HOLDS if lower > 0.5 else FAILS
+    (ma, sa, _), (mb, sb, _) = _mean(rows, column, a), _mean(rows, column, b)
+    return verdict, (f"{LABELS[column]} median {label_a} {statistics.median(va):.2f} vs {label_b} "
+                     f"{statistics.median(vb):.2f} (mean {ma:.2f} +- {sa:.2f} vs {mb:.2f} +- {sb:.2f} s.e.); "
+                     f"Mann-Whitney p = {p:.2g}, P({label_a} lower) = {lower:.2f}")
 
 
 def _both(first, second):
@@ -239,19 +258,20 @@ CONCLUSIONS = {
 
 
 def _best(rows: list[Row], key: tuple) -> tuple[str, str]:
-    """Verdict on "row ``key`` has the lowest mean MAPE"; a runner-up within noise is "not resolved"."""
-    means = {r.key: r.ours["mape"]["mean"] for r in rows}
-    if key not in means:
+    """Verdict on "row ``key`` tracks best": the lowest median MAPE over seeds, and a runner-up
+    (or a better row) that the rank test of :func:`_less` cannot separate leaves it "not resolved"."""
+    medians = {r.key: statistics.median(x for x in r.ours["mape"]["per_seed"] if x is not None) for r in rows}
+    if key not in medians:
         return UNTESTABLE, f"No runs of {key}"
-    best = min(means, key=means.get)
-    evidence = f"lowest mean MAPE at {best} ({means[best]:.2f} %); {key}: {means[key]:.2f} %"
+    best = min(medians, key=medians.get)
+    evidence = f"lowest median MAPE at {best} ({medians[best]:.2f} %); {key}: {medians[key]:.2f} %"
     if best == key:
-        others = [k for k in means if k != key]
-        runner_up = min(others, key=means.get) if others else None
+        others = [k for k in medians if k != key]
+        runner_up = min(others, key=medians.get) if others else None
         if runner_up is None:
             return HOLDS, evidence
         verdict, _ = _less(rows, "mape", lambda k: k == key, lambda k: k == runner_up, "", "")
-        evidence += f"; runner-up {runner_up} {means[runner_up]:.2f} %"
+        evidence += f"; runner-up {runner_up} {medians[runner_up]:.2f} %"
         return (HOLDS if verdict == HOLDS else UNRESOLVED), evidence
     verdict, _ = _less(rows, "mape", lambda k: k == best, lambda k: k == key, "", "")
     return (FAILS if verdict == HOLDS else UNRESOLVED), evidence

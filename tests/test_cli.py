@@ -171,9 +171,12 @@ def _check_every_output(out, console, first="oracle"):
         assert (out / name).is_file(), name
     metrics = json.loads((out / "metrics.json").read_text())
     for name in ("mape", "mae", "rmse", "total_food", "final_weight", "fcr", "episodes"):
-        assert set(metrics[name]) == {"mean", "std", "per_seed"}
-        assert len(metrics[name]["per_seed"]) == 2
-        assert np.isclose(metrics[name]["mean"], np.mean(metrics[name]["per_seed"]))
+        assert set(metrics[name]) == {"mean", "std", "median", "iqr", "worst", "per_seed"}
+        seeds = metrics[name]["per_seed"]
+        assert len(seeds) == 2
+        assert np.isclose(metrics[name]["mean"], np.mean(seeds))
+        assert np.isclose(metrics[name]["median"], np.median(seeds)) and np.isclose(metrics[name]["worst"], max(seeds))
+        assert np.allclose(metrics[name]["iqr"], np.percentile(seeds, [25, 75]))
     lines = (out / "schedule.csv").read_text().splitlines()
     assert lines[0].startswith("day,reference_weight_g,weight_g,feeding_level")
     assert len(lines) == 1 + 61  # days 0..60
@@ -292,15 +295,20 @@ def test_cli_sweep_with_the_joblib_launcher_preset(tmp_path):
 
 # The console summary of a run (in process, no training: write_outputs' index as it gives it).
 def _index_row(where, point=None, versus_paper=None):
-    return {"dir": where, "point": point or {}, "mape_mean": 4.2, "episodes_mean": 20.0, "versus_paper": versus_paper}
+    return {"dir": where, "point": point or {}, "mape_mean": 4.2, "mape_std": 1.5, "mape_median": 3.9,
+            "mape_iqr": [3.5, 4.4], "mape_worst": 9.8, "episodes_mean": 20.0, "versus_paper": versus_paper}
+
+
+SUMMARY = ("MAPE 4.20 +- 1.50 % (mean +- std over 2 seeds), median 3.90 % (IQR 3.50-4.40), worst 9.80 %, "
+           "episodes 20")
 
 
 def test_console_summary_labels_grid_points_by_their_directory():
     lines = cli.summary_lines([_index_row("point_000", {"agent.alpha": 0.1}),
                                _index_row("point_001", {"agent.alpha": 0.5})], seeds=2)
-    assert lines == ["[aquajax] point_000: MAPE 4.20 % (mean over 2 seeds), episodes 20  {'agent.alpha': 0.1}",
-                     "[aquajax] point_001: MAPE 4.20 % (mean over 2 seeds), episodes 20  {'agent.alpha': 0.5}"]
-    assert cli.summary_lines([_index_row(".")], seeds=2) == ["[aquajax] MAPE 4.20 % (mean over 2 seeds), episodes 20"]
+    assert lines == [f"[aquajax] point_000: {SUMMARY}  {{'agent.alpha': 0.1}}",
+                     f"[aquajax] point_001: {SUMMARY}  {{'agent.alpha': 0.5}}"]
+    assert cli.summary_lines([_index_row(".")], seeds=2) == [f"[aquajax] {SUMMARY}"]
 
 
 @pytest.mark.parametrize("overrides, paper_row", [

@@ -20,9 +20,9 @@ def _write(root, name, t_eps, episodes, mape, experiment="paper_table6", system=
 
 
 def test_report_rows_and_verdicts(tmp_path):
-    _write(tmp_path, "point_000", 3000.0, [100.0, 110.0, 105.0], [5.0, 5.2, 4.8])
-    _write(tmp_path, "point_001", 6000.0, [80.0, 85.0, 82.0], [5.0, 5.1, 4.9])
-    _write(tmp_path, "point_002", 9000.0, [50.0, 55.0, 52.0], [5.1, 4.9, 5.0])
+    _write(tmp_path, "point_000", 3000.0, [100.0, 110.0, 105.0, 101.0, 109.0], [5.0, 5.2, 4.8, 5.0, 5.0])
+    _write(tmp_path, "point_001", 6000.0, [80.0, 85.0, 82.0, 81.0, 82.0], [5.0, 5.1, 4.9, 5.0, 5.0])
+    _write(tmp_path, "point_002", 9000.0, [50.0, 55.0, 52.0, 51.0, 52.0], [5.1, 4.9, 5.0, 5.0, 5.0])
     path = report.write_report(tmp_path)
     text = path.read_text()
     assert "| 3000 | 105 +- 0 / 26459 | 5.00 +- 0.10 / 5.56 |" in text
@@ -35,10 +35,29 @@ def test_report_rows_and_verdicts(tmp_path):
 
 
 def test_report_verdict_fails_when_reversed(tmp_path):
-    _write(tmp_path, "a", 3000.0, [50.0, 52.0, 51.0], [5.0, 5.0, 5.0])
-    _write(tmp_path, "b", 9000.0, [90.0, 95.0, 92.0], [5.0, 5.0, 5.0])
+    _write(tmp_path, "a", 3000.0, [50.0, 52.0, 51.0, 53.0, 50.0], [5.0] * 5)
+    _write(tmp_path, "b", 9000.0, [90.0, 95.0, 92.0, 91.0, 93.0], [5.0] * 5)
     text = report.write_report(tmp_path).read_text()
     assert "- **does not hold**: longer exploration (t_eps 9000) needs fewer" in text
+
+
+def test_one_failed_seed_does_not_decide_a_verdict(tmp_path):
+    # t_eps 9000 tracks better on 9 of 10 seeds, but one failed seed (40 %) puts its mean above 3000's
+    _write(tmp_path, "a", 3000.0, [100.0] * 10, [5.0 + i / 10 for i in range(10)])
+    _write(tmp_path, "b", 9000.0, [90.0] * 10, [4.0 + i / 10 for i in range(9)] + [40.0])
+    text = report.write_report(tmp_path).read_text()
+    assert "- **holds**: longer exploration tracks at least as well" in text
+    assert "MAPE % median t_eps 9000 4.45 vs t_eps 3000 5.45 (mean 7.96" in text
+
+
+def test_rank_test_against_hand_computed_values():
+    # a below b in 8 of 9 pairs, one tie: P(a lower) = (8 + 0.5) / 9; exact p needs no ties, so the
+    # normal approximation: U_a = 0.5, mean 4.5, sd with ties sqrt(3 * 3 / 12 * (7 - 6 / 30)) ...
+    lower, p = report.rank_test([1.0, 2.0, 3.0], [3.0, 4.0, 5.0])
+    assert lower == pytest.approx(8.5 / 9)
+    assert 0.05 < p < 0.2  # three seeds a side cannot reach p < 0.05
+    lower, p = report.rank_test([1.0, 2.0, 3.0, 4.0, 5.0], [6.0, 7.0, 8.0, 9.0, 10.0])
+    assert lower == 1.0 and p == pytest.approx(2 / 252)  # exact: 2 of the C(10, 5) = 252 orderings
 
 
 def test_report_errors(tmp_path):

@@ -135,12 +135,14 @@ def _fake_result(fcr):
 
 def test_undefined_fcr_is_null_with_a_reason():
     summary = io.metric_summary(_fake_result([math.nan, 1.02]))
-    assert summary["fcr"] == {"mean": 1.02, "std": 0.0, "per_seed": [None, 1.02],
+    assert summary["fcr"] == {"mean": 1.02, "std": 0.0, "median": 1.02, "iqr": [1.02, 1.02], "worst": 1.02,
+                              "per_seed": [None, 1.02],
                               "undefined": "final weight <= initial weight for 1 of 2 seeds"}
-    assert set(summary["mape"]) == {"mean", "std", "per_seed"}  # no reason where all are defined
+    assert "undefined" not in summary["mape"]  # no reason where all are defined
     json.dumps(summary, allow_nan=False)  # valid JSON: no NaN token
     none = io.metric_summary(_fake_result([math.nan, math.nan]))["fcr"]
-    assert none["mean"] is None and none["std"] is None and none["per_seed"] == [None, None]
+    assert none["mean"] is None and none["std"] is None and none["median"] is None and none["iqr"] is None
+    assert none["per_seed"] == [None, None]
     assert none["undefined"] == "final weight <= initial weight for 2 of 2 seeds"
     rows = io.baseline_summary(_fake_result([1.0, 1.1]))
     assert rows["constant"]["fcr"] is None
