@@ -349,7 +349,10 @@ def _baselines(cfg: Mapping) -> suite.Options:
         dp_weights_per_bin=o["dp_weights_per_bin"], dp_tol=o["dp_tol"], search_sweeps=o["search_sweeps"],
         fine_dw=o["fine_dw"], fine_range=tuple(o["fine_range"]),
         farm_upper_g=tuple(float(x) for x in upper), farm_percent=tuple(float(x) for x in percent),
-        tank_temperature=o["tank_temperature"],
+        tank_temperature=o["tank_temperature"], weigh_every=o["weigh_every"],
+        feedback_scale_range=tuple(float(x) for x in o["feedback_scale_range"]),
+        feedback_scale_points=o["feedback_scale_points"],
+        feedback_gains=tuple(float(x) for x in o["feedback_gains"]), feedback_factor_max=o["feedback_factor_max"],
     )
     suite.check_options(options)
     return options

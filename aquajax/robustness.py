@@ -6,8 +6,10 @@ The policies are those of the run: each seed's greedy Q-table (acting on the
 weight measured each day), and the baselines recomputed on the run's nominal
 model: the oracle's open-loop schedule, MPC re-planning every day from the
 measured weight with the nominal model, the DP and searched tables, the
-fine-grid DP's value function, the farm feeding table and the constant
-ration. Each is rolled out on the same ``cages`` disturbed systems
+fine-grid DP's value function, the farm feeding table, the constant
+ration, the feeding chart rescaled by weighings (its gains tuned on the
+nominal model) and the one-step inverses (predicting with the nominal
+model, as MPC plans with it). Each is rolled out on the same ``cages`` disturbed systems
 (:mod:`aquajax.disturbance`, one draw per cage from ``seed``), in one
 ``vmap``. MPC solves an optimisation every day for every cage, so it runs on
 the first ``mpc_cages`` of them (default 32; its cost is printed).
@@ -33,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from aquajax import config, disturbance, env, evaluate, metrics
-from aquajax.baselines import control, dp, farm, suite
+from aquajax.baselines import control, dp, farm, feedback, inverse, suite
 
 PERCENTILES = (5, 25, 50, 75, 95)
 REPORTED = ("mape", "final_weight", "total_food", "fcr")
@@ -78,40 +80,54 @@ def policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options |
 def _policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options | None) -> dict:
     options = setup.baselines if options is None else options
     nominal, cfg, grid = setup.params.env, setup.static.env, setup.static.grid
-    out = {}
-    for i, q in enumerate(np.asarray(q_tables)):
-        out[f"q_seed{i}"] = _table_policy(q, cfg, grid)
+    out = {f"q_seed{i}": _table_policy(q, cfg, grid) for i, q in enumerate(np.asarray(q_tables))}
     found = suite.run(options._replace(names=tuple(n for n in options.names if n != "mpc")),
                       jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], nominal),
                       jnp.asarray(setup.params.agent.gamma)[None], cfg, grid,
                       setup.static.episode_end, setup.static.max_steps)
-    if "oracle" in found:
-        plan = found["oracle"].rollout
-        f_plan, T_plan = jnp.asarray(plan.f[0]), jnp.asarray(plan.T[0])
-
-        def open_loop(plant):
-            follow = lambda m, s: (m, f_plan[s.t], T_plan[s.t])  # noqa: E731
-            return _score(evaluate.control_rollout(follow, None, plant, cfg)[0])
-
-        out["oracle"] = open_loop
-    for name in ("dp", "table_search"):
-        if name in found:
-            out[name] = _table_policy(found[name].extra["q"][0], cfg, grid)
-    if "dp_fine" in found:
-        solution = dp.FineSolution(w_grid=jnp.asarray(found["dp_fine"].extra["w_grid"]),
-                                   value=jnp.asarray(found["dp_fine"].extra["value"][0]))
-        out["dp_fine"] = lambda plant: _score(dp.fine_rollout(solution, nominal, cfg, plant))
-    T_farm = farm.tank_temperature(nominal, options.tank_temperature)
-    if "farm_table" in found:
-        upper, percent = (jnp.asarray(x) for x in farm.check_table(options.farm_upper_g, options.farm_percent))
-        out["farm_table"] = lambda plant: _score(farm.table_rollout(nominal, cfg, upper, percent, T_farm, plant))
-    if "constant" in found:
-        f_const = jnp.asarray(found["constant"].extra["f"][0])
-        out["constant"] = lambda plant: _score(farm.constant_rollout(nominal, cfg, f_const, T_farm, plant))
+    out.update(_baseline_policies(found, nominal, cfg, grid, options))
     if "mpc" in options.names:
         out["mpc"] = lambda plant: _score(
             control.mpc(nominal, cfg, options.mpc_window, options.mpc_solver, plant=plant).rollout)
     return out
+
+
+def _baseline_policies(found: dict, nominal: env.EnvParams, cfg: env.EnvConfig, grid, options: suite.Options) -> dict:
+    """Name -> policy(plant) -> metrics of every baseline of ``found`` (:func:`suite.run` on the nominal
+    model, one point), in :data:`suite.NAMES`'s order: what each computed on the nominal model (a
+    schedule, a table, a value function, a level, gains), acting on the plant."""
+    T_farm = farm.tank_temperature(nominal, options.tank_temperature)
+    upper, percent = (jnp.asarray(x) for x in farm.check_table(options.farm_upper_g, options.farm_percent))
+    rule = feedback.Rule(options.weigh_every, options.feedback_factor_max)
+
+    def open_loop(result):
+        f_plan, T_plan = jnp.asarray(result.rollout.f[0]), jnp.asarray(result.rollout.T[0])
+        follow = lambda m, s: (m, f_plan[s.t], T_plan[s.t])  # noqa: E731
+        return lambda plant: _score(evaluate.control_rollout(follow, None, plant, cfg)[0])
+
+    def fine(result):
+        solution = dp.FineSolution(w_grid=jnp.asarray(result.extra["w_grid"]),
+                                   value=jnp.asarray(result.extra["value"][0]))
+        return lambda plant: _score(dp.fine_rollout(solution, nominal, cfg, plant))
+
+    def weighing(result):
+        gains = feedback.Gains(*(jnp.asarray(result.extra[k][0]) for k in ("scale", "gain")))
+        chart = feedback.Chart(upper, percent)
+        return lambda plant: _score(feedback.rollout(nominal, cfg, chart, gains, rule, T_farm, plant))
+
+    builders = {
+        "oracle": open_loop,
+        "dp": lambda r: _table_policy(r.extra["q"][0], cfg, grid),
+        "table_search": lambda r: _table_policy(r.extra["q"][0], cfg, grid),
+        "dp_fine": fine,
+        "farm_table": lambda r: lambda plant: _score(farm.table_rollout(nominal, cfg, upper, percent, T_farm, plant)),
+        "constant": lambda r: lambda plant: _score(
+            farm.constant_rollout(nominal, cfg, jnp.asarray(r.extra["f"][0]), T_farm, plant)),
+        "feedback": weighing,
+        "inverse": lambda r: lambda plant: _score(inverse.rollout(nominal, cfg, plant)),
+        "inverse_continuous": lambda r: lambda plant: _score(inverse.continuous_rollout(nominal, cfg, T_farm, plant)),
+    }
+    return {name: builders[name](found[name]) for name in suite.NAMES if name in found}
 
 
 def evaluate_policies(

@@ -267,6 +267,14 @@ class BaselineOptions:
     farm_upper_g: list[Number] | None = setting(None)  # with farm_percent: checked by aquajax.baselines.farm
     farm_percent: list[Number] | None = setting(None)
     tank_temperature: Number | None = setting(None)
+    weigh_every: int = setting(7, at_least(1, " steps between weighings (days at step_days 1)"))
+    feedback_scale_range: list[Number] = setting([0.02, 1.0], Rule(lambda x: len(x) == 2 and 0 < x[0] < x[1],
+                                                                   "a pair [low, high] with 0 < low < high"))
+    feedback_scale_points: int = setting(48, at_least(1))
+    feedback_gains: list[Number] = setting([0, 1, 2, 4, 8, 16, 32, 64],
+                                           Rule(lambda x: len(x) >= 1 and all(math.isfinite(v) and v >= 0 for v in x),
+                                                "a non-empty list of numbers >= 0"))
+    feedback_factor_max: Number = setting(2.0, at_least(1))
 
 
 @dataclass
@@ -275,7 +283,8 @@ class OutputConfig:
     progress: bool = setting(True)
 
 
-DEFAULT_BASELINES = ["oracle", "mpc", "dp", "table_search", "dp_fine", "farm_table", "constant"]
+DEFAULT_BASELINES = ["oracle", "mpc", "dp", "table_search", "dp_fine", "farm_table", "constant", "feedback", "inverse",
+                     "inverse_continuous"]
 
 
 @dataclass

@@ -69,7 +69,10 @@ evaluate:
 #   dp_fine    backward induction on a fine weight grid, same actions: the best feedback policy
 #   farm_table a printed feeding table (% of body weight per day by weight class)
 #   constant   the constant feeding level that reaches the reference's final weight
-baselines: [oracle, mpc, dp, table_search, dp_fine, farm_table, constant]
+#   feedback   the farm table's shape, rescaled by weighing every weigh_every days: no model
+#   inverse    each day, the grid action whose one-step model prediction is tomorrow's reference weight
+#   inverse_continuous  the same with a continuous feeding level (bisection)
+baselines: [oracle, mpc, dp, table_search, dp_fine, farm_table, constant, feedback, inverse, inverse_continuous]
 baseline_options:
   max_iter: 500            # oracle: L-BFGS iterations per start
   tol: 1.0e-5              # oracle: stop once the gradient norm (logit space) is below this
@@ -84,7 +87,12 @@ baseline_options:
   fine_range: [0.5, 1.5]   # fine DP: grid from 0.5 x the smallest to 1.5 x the largest reference weight
   farm_upper_g: null       # farm table: upper edge of each weight class, g; null = the built-in chart
   farm_percent: null       # farm table: ration of each class, % of body weight per day
-  tank_temperature: null   # farm table and constant ration in tanks: degC; null = Topt within the tank's range
+  tank_temperature: null   # farm table, constant ration, feedback, inverse_continuous in tanks: degC; null = Topt within the tank's range
+  weigh_every: 7           # feedback: steps (days) between weighings, day 0 included
+  feedback_scale_range: [0.02, 1.0]  # feedback: multipliers c of the chart's rates searched (log-spaced), low and high
+  feedback_scale_points: 48          # feedback: values of c searched
+  feedback_gains: [0, 1, 2, 4, 8, 16, 32, 64]  # feedback: proportional gains k searched (with each c; least MAPE wins)
+  feedback_factor_max: 2.0 # feedback: the weighing's correction factor at most (the ration at most doubled)
 
 output:
   figures: true            # write growth.png and policy_improvement.png

@@ -6,9 +6,13 @@
   and backward induction on a fine weight grid;
 - :mod:`~aquajax.baselines.farm`: a printed farm feeding table and the constant
   ration that reaches the target weight;
+- :mod:`~aquajax.baselines.feedback`: the table's shape rescaled by weekly weighings,
+  no model (farm practice with a scale);
+- :mod:`~aquajax.baselines.inverse`: the one-step model inverse from the weight
+  measured each day;
 - :mod:`~aquajax.baselines.suite`: all of them for a run's grid points.
 """
 
-from aquajax.baselines import control, dp, farm, suite
+from aquajax.baselines import control, dp, farm, feedback, inverse, suite
 
-__all__ = ["control", "dp", "farm", "suite"]
+__all__ = ["control", "dp", "farm", "feedback", "inverse", "suite"]

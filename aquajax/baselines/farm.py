@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import env, evaluate
+from aquajax import env, evaluate, growth
 from aquajax.evaluate import Rollout
 
 Array = jax.Array
@@ -60,10 +60,22 @@ def tank_temperature(params: env.EnvParams, temperature: float | None = None) ->
     return jnp.clip(target, params.temperatures[0], params.temperatures[-1])
 
 
+def chart_rate(w: Array, upper_g: Array, percent: Array) -> Array:
+    """The table's ration at weight ``w`` (g), % of body weight per day; classes beyond the last use its rate."""
+    return percent[jnp.minimum(jnp.searchsorted(upper_g, w), upper_g.shape[0] - 1)]
+
+
 def table_level(w: Array, upper_g: Array, percent: Array, params: env.EnvParams) -> Array:
-    """Feeding level the table prescribes at weight ``w`` (g); classes beyond the last use its rate."""
-    k = jnp.minimum(jnp.searchsorted(upper_g, w), upper_g.shape[0] - 1)
-    f = percent[k] / (100.0 * params.growth.ration_max)
+    """Feeding level the table prescribes at weight ``w`` (g)."""
+    f = chart_rate(w, upper_g, percent) / (100.0 * params.growth.ration_max)
+    return jnp.clip(f, params.feed_levels[0], params.feed_levels[-1])
+
+
+def ration_level(ration: Array, w: Array, params: env.EnvParams) -> Array:
+    """The feeding level at which fish of weight ``w`` (g) eat ``ration`` (g per fish per day):
+    ration / (ration_max w), the inverse of :func:`aquajax.growth.daily_ration`, clipped to the
+    feeding grid's range."""
+    f = ration / growth.daily_ration(w, 1.0, params.growth)
     return jnp.clip(f, params.feed_levels[0], params.feed_levels[-1])
 
 

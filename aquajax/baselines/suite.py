@@ -19,13 +19,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from aquajax import env, evaluate, metrics
-from aquajax.baselines import control, dp, farm
+from aquajax.baselines import control, dp, farm, feedback, inverse
 from aquajax.discretise import Discretiser
 
-NAMES = ("oracle", "mpc", "dp", "table_search", "dp_fine", "farm_table", "constant")
+NAMES = ("oracle", "mpc", "dp", "table_search", "dp_fine", "farm_table", "constant", "feedback", "inverse",
+         "inverse_continuous")
 LABELS = {"oracle": "oracle (open loop)", "mpc": "MPC", "dp": "DP (table)", "table_search": "table search",
           "dp_fine": "DP (fine grid)",
-          "farm_table": "farm table", "constant": "constant ration"}
+          "farm_table": "farm table", "constant": "constant ration", "feedback": "chart + weighings",
+          "inverse": "one-step inverse", "inverse_continuous": "one-step inverse (cont.)"}
 
 
 class Options(NamedTuple):
@@ -42,7 +44,12 @@ class Options(NamedTuple):
     fine_range: tuple[float, float] = (0.5, 1.5)  # fine grid from/to these multiples of min/max w_ref
     farm_upper_g: tuple[float, ...] = farm.CHART_UPPER_G
     farm_percent: tuple[float, ...] = farm.CHART_PERCENT
-    tank_temperature: float | None = None  # farm baselines' tank temperature; None = Topt within range
+    tank_temperature: float | None = None  # farm, feedback and inverse_continuous tanks' degC; None = Topt in range
+    weigh_every: int = 7  # feedback: steps between weighings (step 0 is one)
+    feedback_scale_range: tuple[float, float] = (0.02, 1.0)  # feedback: the chart scales c searched, low to high
+    feedback_scale_points: int = 48  # feedback: values of c, evenly spaced in log
+    feedback_gains: tuple[float, ...] = (0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)  # feedback: gains k searched
+    feedback_factor_max: float = 2.0  # feedback: the correction factor's upper bound
 
 
 class Result(NamedTuple):
@@ -50,7 +57,7 @@ class Result(NamedTuple):
     metrics: dict  # name -> (P,)
     objective: np.ndarray  # (P,), undiscounted sum of rewards
     seconds: float  # wall time of all points, compilation included
-    extra: dict  # baseline-specific (P, ...) arrays, e.g. "q" for dp, "f" for constant
+    extra: dict  # baseline-specific (P, ...) arrays: "q" (dp), "f" (constant), "scale" and "gain" (feedback), ...
 
 
 def check_options(options: Options) -> None:
@@ -63,7 +70,8 @@ def check_options(options: Options) -> None:
     for name, value in (("max_iter", options.solver.max_iter), ("mpc_max_iter", options.mpc_solver.max_iter),
                         ("restarts", options.solver.restarts),
                         ("mpc_window", options.mpc_window), ("dp_weights_per_bin", options.dp_weights_per_bin),
-                        ("search_sweeps", options.search_sweeps)):
+                        ("search_sweeps", options.search_sweeps), ("weigh_every", options.weigh_every),
+                        ("feedback_scale_points", options.feedback_scale_points)):
         if not (isinstance(value, int) and value >= 1):
             raise ValueError(f"baseline_options.{name}={value!r} must be an integer >= 1")
     for name, value in (("tol", options.solver.tol), ("mpc_tol", options.mpc_solver.tol),
@@ -74,6 +82,21 @@ def check_options(options: Options) -> None:
     if not 0 < low < 1 < high:
         raise ValueError(f"baseline_options.fine_range={list(options.fine_range)} must satisfy 0 < low < 1 < high")
     farm.check_table(options.farm_upper_g, options.farm_percent)
+    _check_feedback(options)
+
+
+def _check_feedback(options: Options) -> None:
+    """The feedback search's settings (see :func:`check_options`)."""
+    low, high = options.feedback_scale_range
+    if not 0 < low < high:
+        raise ValueError(f"baseline_options.feedback_scale_range={list(options.feedback_scale_range)} must "
+                         f"satisfy 0 < low < high")
+    gains = np.asarray(options.feedback_gains, float)
+    if gains.ndim != 1 or gains.size < 1 or not np.all(np.isfinite(gains) & (gains >= 0)):
+        raise ValueError(f"baseline_options.feedback_gains={list(options.feedback_gains)} must be a non-empty "
+                         f"list of numbers >= 0")
+    if not (np.isfinite(options.feedback_factor_max) and options.feedback_factor_max >= 1):
+        raise ValueError(f"baseline_options.feedback_factor_max={options.feedback_factor_max!r} must be >= 1")
 
 
 def _timed(fn, *args):
@@ -93,7 +116,7 @@ class Problem(NamedTuple):
 
     env_params: env.EnvParams  # leaves (P, ...), one entry per grid point
     gamma: jax.Array  # (P,), the learner's discount (table DP)
-    temperature: jax.Array  # (P,), the farm baselines' tank temperature, degC
+    temperature: jax.Array  # (P,), degC: tanks' under the farm, feedback and inverse_continuous baselines
     config: env.EnvConfig
     grid: Discretiser
     episode_end: str
@@ -171,8 +194,33 @@ def _constant(o: Options, pb: Problem) -> Result:
     return _result(rollout, s, f=f)
 
 
+def _feedback(o: Options, pb: Problem) -> Result:
+    chart = feedback.Chart(*(jnp.asarray(x) for x in farm.check_table(o.farm_upper_g, o.farm_percent)))
+    rule = feedback.Rule(o.weigh_every, o.feedback_factor_max)
+    grid = feedback.candidates(o.feedback_scale_range, o.feedback_scale_points, o.feedback_gains)
+
+    def tuned(p, T):
+        gains = feedback.tune(p, pb.config, chart, rule, T, grid)
+        return feedback.rollout(p, pb.config, chart, gains, rule, T), gains
+
+    (rollout, gains), s = _per_point(tuned, pb.env_params, pb.temperature)
+    return _result(rollout, s, scale=gains.scale, gain=gains.gain)
+
+
+def _inverse(o: Options, pb: Problem) -> Result:
+    rollout, s = _per_point(lambda p: inverse.rollout(p, pb.config), pb.env_params)
+    return _result(rollout, s)
+
+
+def _inverse_continuous(o: Options, pb: Problem) -> Result:
+    rollout, s = _per_point(lambda p, T: inverse.continuous_rollout(p, pb.config, T), pb.env_params,
+                            pb.temperature)
+    return _result(rollout, s)
+
+
 _RUNNERS = {"oracle": _oracle, "mpc": _mpc, "dp": _dp, "table_search": _table_search, "dp_fine": _dp_fine,
-            "farm_table": _farm_table, "constant": _constant}
+            "farm_table": _farm_table, "constant": _constant, "feedback": _feedback, "inverse": _inverse,
+            "inverse_continuous": _inverse_continuous}
 
 
 def run(

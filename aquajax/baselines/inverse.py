@@ -1,0 +1,96 @@
+"""The one-step model inverse: each day, the control whose predicted weight is tomorrow's reference.
+
+Every step t, from the weight w measured that day (the plant's), the nominal
+model predicts the next weight under a candidate control by the environment's
+own step (:func:`aquajax.env.apply_controls`: its integrator, sub-steps,
+``step_days`` and that day's water), and the policy applies the control whose
+prediction lands on the reference's next weight w_ref(t + 1):
+
+- ``inverse``: the action of the learner's grid (feeding levels; for tanks the
+  feed x temperature product grid) of least |w_pred - w_ref(t + 1)|; ties go to
+  the least feed (the first such action: actions run feed-major, so a tie in
+  feed goes to the lower temperature).
+- ``inverse_continuous``: the feeding level in [f_lo, f_hi] of the grid's range
+  whose prediction is w_ref(t + 1), by :data:`BISECTION_STEPS` halvings of the
+  range (the one-step weight rises with f); the nearest bound when none hits
+  it, and the least feed where feed makes no difference (no growth: DO below
+  DOmin, UIA above UIAmax). Tanks hold the farm baselines' temperature, Topt within the tank's range
+  (:func:`aquajax.baselines.farm.tank_temperature`): on the default tank task
+  the least of the grid's temperatures (29.6 C, Topt 29.7 C) needs the same
+  feed to 0.1 g, the highest (30.7 C) 29 % more.
+
+It looks one day ahead and prices no feed: the simplest model-based feedback,
+with a model and a daily weighing. Under disturbance it predicts with the
+nominal model and acts on the plant, as MPC does.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from aquajax import env, evaluate
+from aquajax.evaluate import Rollout
+
+Array = jax.Array
+
+BISECTION_STEPS = 30  # halvings of the feeding range: 2^-30 of it, below float32's resolution of f
+
+
+def _next_reference(t: Array, params: env.EnvParams) -> Array:
+    """w_ref(t + 1), g (the last value past the reference's end)."""
+    return params.w_ref[jnp.minimum(t + 1, params.w_ref.shape[-1] - 1)]
+
+
+def grid_action(state: env.EnvState, params: env.EnvParams, config: env.EnvConfig) -> Array:
+    """The action (int32) whose one-step prediction by ``params`` from ``state`` is nearest the
+    reference's next weight; the least feed among equals."""
+
+    def predicted(action):
+        return env.step(None, state, action, params, config)[1].w
+
+    w_next = jax.vmap(predicted)(jnp.arange(config.n_actions, dtype=jnp.int32))
+    return jnp.argmin(jnp.abs(w_next - _next_reference(state.t, params))).astype(jnp.int32)
+
+
+def continuous_level(state: env.EnvState, T: Array, params: env.EnvParams, config: env.EnvConfig) -> Array:
+    """The feeding level in the grid's range whose one-step prediction by ``params`` from ``state``
+    at temperature ``T`` (degC) is the reference's next weight (bisection; the nearest bound if none
+    is; the lowest level if feed changes nothing)."""
+    target = _next_reference(state.t, params)
+    predicted = lambda f: env.apply_controls(state, f, T, params, config)[1].w  # noqa: E731
+
+    def halve(_, bounds):
+        lo, hi = bounds
+        mid = 0.5 * (lo + hi)
+        short = predicted(mid) < target
+        return jnp.where(short, mid, lo), jnp.where(short, hi, mid)
+
+    f_lo, f_hi = params.feed_levels[0], params.feed_levels[-1]
+    lo, hi = jax.lax.fori_loop(0, BISECTION_STEPS, halve, (f_lo, f_hi))
+    feed_helps = predicted(f_hi) > predicted(f_lo)  # else (no growth, e.g. DO below DOmin) every f ties
+    return jnp.where(feed_helps, jnp.clip(0.5 * (lo + hi), f_lo, f_hi), f_lo)
+
+
+def rollout(params: env.EnvParams, config: env.EnvConfig, plant: env.EnvParams | None = None) -> Rollout:
+    """``inverse`` on ``plant`` (default ``params``), predicting with ``params``."""
+    plant = params if plant is None else plant
+
+    def decide(memory, state):
+        f, T = env.controls(grid_action(state, params, config), state, params, config)
+        return memory, f, T
+
+    return evaluate.control_rollout(decide, None, plant, config)[0]
+
+
+def continuous_rollout(params: env.EnvParams, config: env.EnvConfig, temperature: Array,
+                       plant: env.EnvParams | None = None) -> Rollout:
+    """``inverse_continuous`` on ``plant`` (default ``params``), predicting with ``params``;
+    ``temperature``: a tank's, degC (a cage's is the water's)."""
+    plant = params if plant is None else plant
+
+    def decide(memory, state):
+        T = temperature if config.system == "tank" else env.exogenous_temperature(state, params)
+        return memory, continuous_level(state, T, params, config), T
+
+    return evaluate.control_rollout(decide, None, plant, config)[0]
