@@ -12,13 +12,15 @@ edge) times every decision day of the time bin, each weighted equally. Each
 
 is solved exactly, time bin by time bin from the last (a step stays in its
 time bin or enters the next), each by fixed-point iteration to ``tol``. Its
-greedy table has the Q-table's shape and is judged by the same greedy rollout;
-what it cannot do, no table of this MDP can do better than by luck.
+greedy table has the Q-table's shape and is judged by the same greedy rollout.
+It is the optimal table of the sampled MDP, which assumes the fish spread
+evenly over each bin, not the best table for the rollout: where the greedy
+trajectory actually runs, along a narrow band of each bin, the values are not
+those it solved for, and table search beats it (default cage task: MAPE
+0.94 % against the table DP's 7.58 %, docs/baselines.md).
 
-The sampled model assumes the fish are spread evenly over each bin; where the
-greedy trajectory actually runs, they are not, so value iteration's table is not
-the best table. **Table search** (``search_table``) starts from it and improves
-the table where it matters: day by day along the current greedy rollout, it
+**Table search** (``search_table``) starts from the table DP's table and
+improves it where it matters: day by day along the current greedy rollout, it
 tries every action in the state of that day and keeps the one whose whole
 rollout collects the most undiscounted reward, for ``sweeps`` passes. Its
 result is a table a learner could hold, so Q-learning falling short of it is
