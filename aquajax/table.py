@@ -79,6 +79,24 @@ def scatter_mean(q_flat: Array, counts: Array, index: Array, value: Array, mask:
     return qlearning.scatter_add(q_flat, index, update), counts
 
 
+def move_entries(q_flat: Array, scratch: Array, index: Array, q_old: Array, alpha: Array, error: Array,
+                 mask: Array, n_envs: int) -> tuple[Array, Array]:
+    """``q[index] += alpha * error`` where ``mask``, for the entries ``index`` (..., E, R) of a step
+    of ``n_envs`` envs per run, whose values are ``q_old`` (same shape).
+
+    One env per run: the masked-in entries of a run must be distinct; each is set to
+    ``q_old + alpha * error``, the expression of :func:`qlearning.toward` (XLA:CPU contracts it to
+    one fused multiply-add, as in the Q-learner, where a scatter-add of ``alpha * error`` would
+    round twice). Several: the masked-in steps of the envs writing one entry add their mean
+    (:func:`scatter_mean`, with its all-zero ``scratch`` shaped like ``q_flat``). Returns the
+    table and the scratch.
+    """
+    if n_envs == 1:
+        at = jnp.where(mask, index, q_flat.size)  # out of bounds: dropped
+        return q_flat.at[at].set(q_old + alpha * error, mode="drop"), scratch
+    return scatter_mean(q_flat, scratch, index, alpha * error, mask)
+
+
 def greedy(q: Array) -> Array:
     """Greedy action of every state of every run: (S, R, A) -> (S, R), int32."""
     return kernels.row_argmax(q, axis=-1)

@@ -28,7 +28,9 @@ Semantics:
   ``"last_bins"``); a terminated step does not bootstrap, a truncated one does. Finished envs
   idle, masked, until every env of the batch is done.
 - **Exploration**: one uniform draw per decision, all draws of an episode drawn at once from
-  ``fold_in(run_key, episode)``; see :func:`qlearning.explore_or`.
+  ``fold_in(run_key, episode)``; see :func:`qlearning.explore_or`. A learner with draws of its
+  own (``Learner.draws`` > 0) gets them from another fold of the run key
+  (:func:`learner_draws`), so its exploration draws are Q-learning's.
 - **Several envs per run** share their run's table (the learner says how their updates
   combine). With ``per_env_systems`` every env steps on its own system
   (``TrainParams.envs``, e.g. disturbed cages drawn once per run).
@@ -74,6 +76,7 @@ class TrainStatic(NamedTuple):
     per_env_systems: bool = False  # envs step on TrainParams.envs (training under disturbance)
     n_states: int = 0  # table rows per run; 0: grid.n_states (a padded batch: its largest run grid's)
     learner: str = "q_learning"  # aquajax.learners.NAMES
+    learner_options: tuple = ()  # (name, value) pairs of the learner's static settings, e.g. (("planning_steps", 5),)
 
 
 class TrainParams(NamedTuple):
@@ -115,21 +118,33 @@ def episode_config(static: TrainStatic) -> env.EnvConfig:
     return env.with_episode_end(static.env, static.episode_end, static.max_steps)
 
 
+def learner_shape(static: TrainStatic) -> learners.Shape:
+    """The shape the learner of ``static`` is built for."""
+    return learners.Shape(n_states=table_states(static), n_actions=static.env.n_actions, n_envs=static.n_envs)
+
+
+def make_learner(static: TrainStatic) -> learners.Learner:
+    """The learner of ``static`` (``static.learner`` with ``static.learner_options``)."""
+    return learners.make(static.learner, learner_shape(static), static.learner_options)
+
+
 def stop_memory(static: TrainStatic) -> str:
     """What :attr:`TrainState.policy` holds for the stopping rule of ``static``.
 
-    - ``"incremental"`` (one env, ``stop_on="table"``): (S, R), for each state
-      ``(e + 1) * A + g`` where e is the last episode whose updates touched it and g
-      its greedy action when that episode began. Only the row written at a step can
-      change its greedy action (the learner says which, :class:`aquajax.learners.Written`),
-      so the episode's count of changed states is kept step by step.
-    - ``"table"`` (several envs, whose writes to one row can coincide): (S, R), the
-      greedy action of every state, compared in full after every episode.
+    - ``"incremental"`` (one env, ``stop_on="table"``, a learner that writes one row per run a
+      step): (S, R), for each state ``(e + 1) * A + g`` where e is the last episode whose
+      updates touched it and g its greedy action when that episode began. Only the row written
+      at a step can change its greedy action (the learner says which,
+      :class:`aquajax.learners.Written`), so the episode's count of changed states is kept
+      step by step.
+    - ``"table"`` (several envs, whose writes to one row can coincide, or a learner that writes
+      several rows a step, ``Learner.writes_once`` False): (S, R), the greedy action of every
+      state, compared in full after every episode.
     - ``"plan"``: (H, R), the greedy feeding plan over the culture period.
     """
     if static.stop_on == "plan":
         return "plan"
-    return "incremental" if static.n_envs == 1 else "table"
+    return "incremental" if static.n_envs == 1 and make_learner(static).writes_once else "table"
 
 
 def check_static(static: TrainStatic) -> None:
@@ -158,6 +173,7 @@ def check_static(static: TrainStatic) -> None:
     if (static.episodes + 1) * static.env.n_actions >= 2**31:
         raise ValueError(f"train.episodes={static.episodes} x {static.env.n_actions} actions exceed the "
                          "stopping rule's int32 memory; train fewer episodes per run")
+    make_learner(static)  # its static settings (learner.*), checked by the learner
 
 
 def check_agent(agent: AgentParams) -> None:
@@ -168,6 +184,18 @@ def check_agent(agent: AgentParams) -> None:
 def episode_draws(key: Array, episode: Array, n_steps: int, n_envs: int) -> Array:
     """The uniform draws of one run's episode, (n_steps, n_envs)."""
     return jax.random.uniform(jax.random.fold_in(key, episode), (n_steps, n_envs))
+
+
+# The fold of a run's key that the learner's own draws come from; the exploration folds the key
+# with episode numbers, which stay below 2**31 / A (check_static), so never with this one.
+LEARNER_FOLD = 2**31 - 1
+
+
+def learner_draws(key: Array, episode: Array, n_steps: int, n_envs: int, n_draws: int) -> Array:
+    """The learner's own uniform draws of one run's episode, (n_steps, n_envs, n_draws), from
+    ``fold_in(fold_in(key, LEARNER_FOLD), episode)``."""
+    own = jax.random.fold_in(jax.random.fold_in(key, LEARNER_FOLD), episode)
+    return jax.random.uniform(own, (n_steps, n_envs, n_draws))
 
 
 def tables(state: TrainState) -> Array:
@@ -236,6 +264,7 @@ class _Episode(NamedTuple):
     series: env.EnvParams  # the envs' systems, time-major (env.time_major)
     grid: discretise.GridParams
     draws: Array  # (steps, E, R) uniform draws
+    own_draws: Array | None  # (steps, E, R, Learner.draws) the learner's uniform draws, or None
     p_greedy: Array  # (R,)
     learning: Array  # (R,), bool, run not stopped
     stamp: Array  # (R,), int32, the incremental memory's stamp of this episode
@@ -273,7 +302,8 @@ def _step(core: _Core, ep: _Episode, c: _StepCarry) -> _StepCarry:
     s_next = once(discretise.state_index(nxt.w, nxt.t, ep.grid))
     r, w_next = once(r), once(nxt.w)
     transition = Transition(s=c.s, a=action, r=r, discount=jnp.where(info.terminated, 0.0, ep.agent.gamma),
-                            s_next=s_next)
+                            s_next=s_next, u=None if ep.own_draws is None else ep.own_draws[c.t],
+                            p_greedy=ep.p_greedy)
     learn = c.active & ep.learning
     state, cursor, written = core.learner.update(c.learner, c.cursor, transition, ep.agent, learn)
     memory, changes = c.memory, c.changes
@@ -309,12 +339,22 @@ def _start(core: _Core, state: TrainState, params: TrainParams, ep: _Episode) ->
                       changes=zeros, steps=zeros)
 
 
+def _draws(core: _Core, state: TrainState) -> tuple[Array, Array | None]:
+    """An episode's exploration draws (steps, E, R) and the learner's own (steps, E, R, draws) or None."""
+    static, n_own = core.static, core.learner.draws
+    draws = jax.vmap(lambda k, i: episode_draws(k, i, static.max_steps, static.n_envs))(state.key, state.episode)
+    if not n_own:
+        return jnp.transpose(draws, (1, 2, 0)), None
+    own = jax.vmap(lambda k, i: learner_draws(k, i, static.max_steps, static.n_envs, n_own))(state.key, state.episode)
+    return jnp.transpose(draws, (1, 2, 0)), jnp.transpose(own, (1, 2, 0, 3))
+
+
 def _episode(core: _Core, state: TrainState, params: TrainParams, series: env.EnvParams):
     """One episode of every run on ``series`` (:func:`_systems`), then the stopping rule."""
     static, a, n_runs = core.static, params.agent, state.episode.shape[0]
     grid = _grid(core, params, n_runs)
-    draws = jax.vmap(lambda k, i: episode_draws(k, i, static.max_steps, static.n_envs))(state.key, state.episode)
-    ep = _Episode(series=series, grid=grid, draws=jnp.transpose(draws, (1, 2, 0)),
+    draws, own = _draws(core, state)
+    ep = _Episode(series=series, grid=grid, draws=draws, own_draws=own,
                   p_greedy=qlearning.greedy_probability(state.episode.astype(jnp.float32), a.eps0, a.t_eps),
                   learning=~state.stopped, stamp=(state.episode + 1) * static.env.n_actions, agent=a)
     # The episode ends once every env of every run is done.
@@ -353,9 +393,7 @@ def make_train(static: TrainStatic):
       train(keys, params) -> (TrainState, EpisodeLog with leaves (episodes rounded up to chunks, R))
     """
     check_static(static)
-    shape = learners.Shape(n_states=table_states(static), n_actions=static.env.n_actions, n_envs=static.n_envs)
-    core = _Core(static=static, cfg=episode_config(static), learner=learners.make(static.learner, shape),
-                 memory=stop_memory(static))
+    core = _Core(static=static, cfg=episode_config(static), learner=make_learner(static), memory=stop_memory(static))
 
     def init(keys: Array, params: TrainParams) -> TrainState:
         return _init(core, keys, params)

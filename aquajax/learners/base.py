@@ -24,6 +24,27 @@ Conventions the trainer and the runner rely on:
 - ``update`` learns from the transitions where ``learn`` (E, R) is True and leaves the rest
   of the table as it was; with one env per run it returns :class:`Written` (the state written
   and its greedy action before and after), else None, for the trainer's stopping rule.
+
+What a learner declares besides its functions (static fields of :class:`Learner`, with
+defaults that are Q-learning's, so a learner that needs neither sets neither):
+
+- ``draws``: uniform draws of its own per env step (double Q-learning's coin, Dyna-Q's
+  planned pairs). The trainer draws them only when ``draws`` > 0, from a fold of each run's key
+  that the exploration draws never use (:func:`aquajax.train.learner_draws`), so a learner with
+  draws leaves the exploration of every run as Q-learning's; they reach ``update`` as
+  ``Transition.u`` (E, R, draws), else None.
+- ``writes_once``: with one env per run, ``update`` changes one table row per run and returns
+  :class:`Written`. A learner that writes several rows a step (eligibility traces, planning)
+  sets False and returns None: the trainer then compares the whole greedy table after every
+  episode (:func:`aquajax.train.stop_memory`), which counts the same changes.
+
+``Transition.p_greedy`` (R,) is the probability that this episode's epsilon-greedy policy acts
+greedily (expected SARSA's expectation). Learner settings (the ``learner.*`` keys) reach a
+learner two ways: static ones (buffer sizes, planning steps) as keyword arguments of its
+module's ``make(shape, **options)`` (``TrainStatic.learner_options``), numeric per-run ones as
+fields of :class:`AgentParams` (a ``grid`` may vary them); its module's ``SETTINGS`` names both.
+The pieces several learners share (epsilon-greedy acting on the cursor's greedy actions, the
+greedy actions after a step's writes) are at the end of this module.
 """
 
 from __future__ import annotations
@@ -33,6 +54,8 @@ from typing import Any, NamedTuple
 
 import jax
 import numpy as np
+
+from aquajax import kernels, qlearning, table
 
 Array = jax.Array
 
@@ -55,16 +78,19 @@ class AgentParams(NamedTuple):
     q_init: Array  # initial value of every table entry
     q_init_max_feed: Array  # added to the initial value of the largest-feeding actions
     stop_patience: Array  # unchanged-policy episodes that stop a run (whole number; 0 disables)
+    trace_decay: Array = 0.0  # lambda of q_lambda's traces (learner.trace_decay), in [0, 1]; unused by others
 
 
 class Transition(NamedTuple):
-    """One step of every env, each (E, R)."""
+    """One step of every env, each (E, R) unless said."""
 
     s: Array  # int32, state acted in
     a: Array  # int32, action taken
     r: Array  # reward received
     discount: Array  # gamma, or 0 where the step terminated the episode
     s_next: Array  # int32, state reached
+    u: Array | None = None  # (E, R, Learner.draws) the learner's own uniform draws in [0, 1), or None
+    p_greedy: Array | None = None  # (R,) probability that this episode's policy acts greedily
 
 
 class Written(NamedTuple):
@@ -83,10 +109,13 @@ class Learner(NamedTuple):
     act: Callable[[Any, Any, Array, Array], Array]  # (state, cursor, u (E, R), p_greedy (R,)) -> a (E, R)
     update: Callable[..., tuple[Any, Any, Written | None]]  # (state, cursor, Transition, agent, learn)
     greedy: Callable[[Any], Array]  # state -> (S, R) int32
+    draws: int = 0  # uniform draws of its own per env step (Transition.u)
+    writes_once: bool = True  # one env per run: update writes one row per run and returns Written
 
 
 ALLOWED = {"alpha": "(0, 1]", "gamma": "[0, 1]", "eps0": "[0, 1]", "t_eps": "> 0",
-           "q_init": "finite", "q_init_max_feed": "finite", "stop_patience": "a whole number >= 0"}
+           "q_init": "finite", "q_init_max_feed": "finite", "stop_patience": "a whole number >= 0",
+           "trace_decay": "[0, 1]"}
 _OK = {
     "alpha": lambda x: 0 < x <= 1,
     "gamma": lambda x: 0 <= x <= 1,
@@ -95,12 +124,45 @@ _OK = {
     "q_init": np.isfinite,
     "q_init_max_feed": np.isfinite,
     "stop_patience": lambda x: x >= 0 and float(x).is_integer(),
+    "trace_decay": lambda x: 0 <= x <= 1,
 }
+KEYS = {"trace_decay": "learner.trace_decay"}  # the key a user sets, where it is not agent.<field>
 
 
 def check_params(agent: AgentParams) -> None:
-    """Raise ValueError (one line, naming the value) on out-of-range hyperparameters."""
+    """Raise ValueError (one line, naming the key and the value) on out-of-range hyperparameters."""
     for name, ok in _OK.items():
         for value in np.atleast_1d(np.asarray(getattr(agent, name), float)):
             if not (np.isfinite(value) and ok(value)):
-                raise ValueError(f"agent.{name}={value} is out of range; allowed: {ALLOWED[name]}")
+                key = KEYS.get(name, f"agent.{name}")
+                raise ValueError(f"{key}={value} is out of range; allowed: {ALLOWED[name]}")
+
+
+# ----------------------------------------------------------------------------- shared pieces
+
+
+def epsilon_greedy_act(shape: Shape) -> Callable[[Any, Any, Array, Array], Array]:
+    """``act`` for a learner whose cursor keeps ``greedy`` (E, R), the greedy action of each env's
+    current state: explore with probability 1 - ``p_greedy`` (R,) from the draws ``u`` (E, R)
+    (:func:`aquajax.qlearning.explore_or`), else act greedily; (E, R) int32."""
+    once = kernels.once_per_step(shape.n_envs)
+
+    def act(state, cursor, u: Array, p_greedy: Array) -> Array:
+        return once(qlearning.explore_or(cursor.greedy, u, p_greedy, shape.n_actions))
+
+    return act
+
+
+def greedy_after(q_flat: Array, tr: Transition, n_actions: int,
+                 before: Array | None = None) -> tuple[Array, Written | None]:
+    """The greedy actions after a step's writes to the flat tables ``q_flat`` (S * R * A,).
+
+    Returns the greedy action of each env's next state (E, R) and, for a learner that wrote one
+    row per run (``tr.s``) and passes ``before`` (E, R) (the cursor's greedy actions of the states
+    acted in), with one env per run, the :class:`Written` of the stopping rule; else None.
+    """
+    greedy_next = kernels.row_argmax(table.rows(q_flat, tr.s_next, n_actions))
+    if before is None or tr.s.shape[0] > 1:
+        return greedy_next, None
+    after = kernels.row_argmax(table.rows(q_flat, tr.s[0], n_actions))
+    return greedy_next, Written(s=tr.s[0], before=before[0], after=after)

@@ -3,7 +3,7 @@
     Q(s, a) <- Q(s, a) + alpha [r + discount * max_a' Q(s', a') - Q(s, a)]
 
 with epsilon-greedy exploration from one uniform draw per decision
-(:func:`aquajax.qlearning.explore_or`). Built from :mod:`aquajax.qlearning`'s
+(:func:`aquajax.learners.base.epsilon_greedy_act`). Built from :mod:`aquajax.qlearning`'s
 one-transition pieces (:func:`~aquajax.qlearning.td_target`,
 :func:`~aquajax.qlearning.toward`) on the batch layout of :mod:`aquajax.table`.
 
@@ -27,9 +27,10 @@ import jax
 import jax.numpy as jnp
 
 from aquajax import kernels, qlearning, table
-from aquajax.learners.base import AgentParams, Learner, Shape, Transition, Written
+from aquajax.learners.base import AgentParams, Learner, Shape, Transition, Written, epsilon_greedy_act
 
 Array = jax.Array
+SETTINGS = ()  # no learner.* settings: its hyperparameters are the agent.* keys
 
 
 class Sequential(NamedTuple):
@@ -53,16 +54,6 @@ def make(shape: Shape) -> Learner:
 
 def _init_tables(shape: Shape, agent: AgentParams, max_feed: Array) -> Array:
     return table.init(shape.n_states, shape.n_actions, max_feed, agent.q_init, agent.q_init_max_feed)
-
-
-def _act(shape: Shape):
-    once = kernels.once_per_step(shape.n_envs)
-
-    def act(state, cursor: Cursor, u: Array, p_greedy: Array) -> Array:
-        """Explore with probability 1 - ``p_greedy`` (R,), else the cursor's greedy action; (E, R)."""
-        return once(qlearning.explore_or(cursor.greedy, u, p_greedy, shape.n_actions))
-
-    return act
 
 
 def _sequential(shape: Shape) -> Learner:
@@ -91,7 +82,8 @@ def _sequential(shape: Shape) -> Learner:
         written = Written(s=tr.s[0], before=cursor.greedy[0], after=after[0])
         return new, cursor._replace(greedy=jnp.where(tr.s_next == tr.s, after, greedy_next)), written
 
-    return Learner(init=init, start=start, act=_act(shape), update=update, greedy=lambda state: state.greedy)
+    return Learner(init=init, start=start, act=epsilon_greedy_act(shape), update=update,
+                   greedy=lambda state: state.greedy)
 
 
 def _averaged(shape: Shape) -> Learner:
@@ -115,4 +107,5 @@ def _averaged(shape: Shape) -> Learner:
         cursor = Cursor(greedy=kernels.row_argmax(table.rows(q, tr.s_next, n_actions)), scratch=scratch)
         return Averaged(q=q.reshape(state.q.shape)), cursor, None
 
-    return Learner(init=init, start=start, act=_act(shape), update=update, greedy=lambda state: table.greedy(state.q))
+    return Learner(init=init, start=start, act=epsilon_greedy_act(shape), update=update,
+                   greedy=lambda state: table.greedy(state.q))
