@@ -35,6 +35,8 @@ log = logging.getLogger(__name__)
 # of train.TrainParams, the schema's fields marked grid= (reward.kind's values are reward names), and
 # "growth.<field>" for every GrowthParams field, e.g. growth.rho (disturbed coefficients).
 GRID_KEYS = schema.grid_keys()
+# The learner.* settings that are numeric per-run leaves (fields of AgentParams), e.g. trace_decay.
+LEARNER_LEAVES = tuple(key[len("learner."):] for key in GRID_KEYS if key.startswith("learner."))
 
 
 def _is_grid_key(key: str) -> bool:
@@ -70,11 +72,13 @@ def conf_dir() -> Path:
 def names() -> dict[str, tuple[str, ...]]:
     """The names the schema's keys may take, from the modules that own them (:mod:`aquajax.schema`)."""
     from aquajax import learners  # the learners' registry (its modules build on the trainer's pieces)
+    from aquajax.learners import q_lambda
 
     return {"system": env.SYSTEMS, "integrator": growth.INTEGRATORS, "reward": rewards.REWARDS,
             "timing": rewards.TIMINGS, "growth_preset": tuple(growth.PRESETS),
             "growth_param": growth.GrowthParams._fields, "episode_end": train.EPISODE_ENDS,
-            "stop_on": train.STOP_ON, "baseline": suite.NAMES, "learner": tuple(learners.NAMES)}
+            "stop_on": train.STOP_ON, "baseline": suite.NAMES, "learner": tuple(learners.NAMES),
+            "traces": q_lambda.TRACES}
 
 
 def compose(overrides: Sequence[str] = ()) -> Any:
@@ -387,25 +391,65 @@ def _max_steps(trainc: Mapping, horizon: int) -> int:
     return steps
 
 
+def _learner_settings(cfg: Mapping) -> dict[str, Any]:
+    """The ``learner.*`` settings of the chosen learner (:func:`aquajax.learners.settings`), by name.
+
+    One-line ValueError where another learner's setting is set (or gridded), or one of its own is
+    null (its conf/learner/<name>.yaml sets them)."""
+    from aquajax import learners
+
+    given, name = cfg["learner"], cfg["learner"]["name"]
+    own = learners.settings(name)
+    for key, value in given.items():
+        if key != "name" and value is not None and key not in own:
+            raise ValueError(f"learner.{key}={value!r} is not a setting of learner={name}; its settings: {list(own)}")
+    for key in cfg["grid"]:
+        if key.startswith("learner.") and key[len("learner."):] not in own:
+            raise ValueError(f"grid.{key} is not a setting of learner={name}; its settings: {list(own)}")
+    for key in own:
+        if given[key] is None:
+            raise ValueError(f"learner.{key} must be set for learner={name} (conf/learner/{name}.yaml sets it)")
+    return {key: given[key] for key in own}
+
+
 def _static(cfg: Mapping, env_cfg: env.EnvConfig, grid: discretise.Discretiser) -> train.TrainStatic:
     t = cfg["train"]
+    options = tuple((k, v) for k, v in _learner_settings(cfg).items() if k not in LEARNER_LEAVES)
     static = train.TrainStatic(
         env=env_cfg, grid=grid, n_envs=t["envs_per_run"], episodes=t["episodes"],
         chunk=min(t["chunk"], t["episodes"]), episode_end=t["episode_end"],
         max_steps=_max_steps(t, env_cfg.horizon), stop_on=t["stop_on"], per_env_systems=t["disturbance"],
-        learner=cfg["learner"]["name"],
+        learner=cfg["learner"]["name"], learner_options=options,
     )
     train.check_static(static)
     return static
 
 
+def _trace_warning(cfg: Mapping, own: Mapping[str, Any]) -> None:
+    """A warning where q_lambda's ring buffer drops traces above 1 % ((gamma lambda)^K, the largest
+    gamma and lambda of the grid)."""
+    if "trace_length" not in own:
+        return
+    gamma = max(cfg["grid"].get("agent.gamma", [cfg["agent"]["gamma"]]))
+    decay = max(cfg["grid"].get("learner.trace_decay", [own["trace_decay"]]))
+    dropped = (gamma * decay) ** own["trace_length"]
+    if dropped > 0.01:
+        log.warning(f"learner.trace_length={own['trace_length']} drops traces up to (gamma lambda)^K = "
+                    f"{dropped:.2g} (gamma {gamma:g}, lambda {decay:g}); a longer trace keeps them")
+
+
 def _agent(cfg: Mapping, grid: discretise.Discretiser) -> train.AgentParams:
-    """The learner's hyperparameters; ``train.stop_patience_per_state`` scales with the states."""
+    """The learner's hyperparameters; ``train.stop_patience_per_state`` scales with the states; the
+    learner's numeric ``learner.*`` settings (:data:`LEARNER_LEAVES`, 0 where it has none)."""
     patience, per_state = cfg["train"]["stop_patience"], cfg["train"]["stop_patience_per_state"]
     if per_state is not None:
         patience = math.ceil(per_state * grid.n_states)
+    own = _learner_settings(cfg)
+    _trace_warning(cfg, own)
+    leaves = {k: jnp.float32(own.get(k, 0.0)) for k in LEARNER_LEAVES}
     agent = train.AgentParams(**{k: jnp.float32(cfg["agent"][k]) for k in train.AgentParams._fields
-                                 if k != "stop_patience"}, stop_patience=jnp.float32(patience))
+                                 if k != "stop_patience" and k not in leaves},
+                              stop_patience=jnp.float32(patience), **leaves)
     train.check_agent(agent)
     return agent
 
@@ -455,7 +499,8 @@ def resolve(cfg: Any) -> Setup:
         experiment=cfg["experiment"], mdp=cfg["mdp_name"], reward=cfg["reward"]["kind"], reference=ref,
         static=_static(cfg, env_cfg, grid), params=train.TrainParams(env_params, _agent(cfg, grid)),
         grid=_grid(cfg), seeds=t["seeds"], seed=cfg["seed"],
-        harvest_at_last_bins=cfg["evaluate"]["harvest_at_last_bins"], baselines=_baselines(cfg),
+        harvest_at_last_bins=cfg["evaluate"]["harvest_at_last_bins"],
+        baselines=_baselines(cfg),
         stocking=cfg["system"]["stocking"], train_disturbance=scenario if t["disturbance"] else None,
         train_disturbance_seed=t["disturbance_seed"], learner=cfg["learner"]["name"],
     )
@@ -526,6 +571,18 @@ def _as_given(x) -> float:
     return float(np.format_float_positional(np.float32(x), unique=True, trim="-"))
 
 
+def _described_learner(setup: Setup) -> dict[str, Any]:
+    """``{"learner_settings": {key: value}}``, the learner's ``learner.*`` settings, or {} for a
+    learner without any (so a Q-learning run's description, and fingerprint, stay as they were)."""
+    from aquajax import learners
+
+    own = dict(setup.static.learner_options)
+    for key in learners.settings(setup.learner):
+        if key in LEARNER_LEAVES:
+            own[key] = _as_given(getattr(setup.params.agent, key))
+    return {"learner_settings": own} if own else {}
+
+
 def describe(setup: Setup) -> dict[str, Any]:
     """A JSON-ready summary of the resolved settings (for outputs and reports)."""
     s = setup.static
@@ -541,7 +598,8 @@ def describe(setup: Setup) -> dict[str, Any]:
         "baselines": list(setup.baselines.names),
         "train_disturbance": None if setup.train_disturbance is None else dict(
             setup.train_disturbance._asdict(), seed=setup.train_disturbance_seed), "stocking": setup.stocking,
-        "agent": {k: _as_given(v) for k, v in setup.params.agent._asdict().items()},
+        "agent": {k: _as_given(v) for k, v in setup.params.agent._asdict().items() if k not in LEARNER_LEAVES},
+        **_described_learner(setup),
         "lam": _as_given(setup.params.env.lam), "step_days": _as_given(setup.params.env.step_days),
         "growth": {k: _as_given(v) for k, v in setup.params.env.growth._asdict().items()},
         "feed_levels": np.asarray(setup.params.env.feed_levels).round(6).tolist(),

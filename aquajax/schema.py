@@ -139,7 +139,15 @@ class ReferenceConfig:
 
 @dataclass
 class LearnerConfig:
+    """The learner and its own settings. A learner's conf/learner/<name>.yaml sets the settings it
+    reads (``aquajax.learners.settings``); the others stay null, and setting one of them is an
+    error (aquajax.config)."""
+
     name: str = setting("q_learning", names="learner")  # a learner of aquajax.learners
+    trace_decay: Number | None = setting(None, within(0, 1), grid=("agent", "trace_decay"))  # q_lambda's lambda
+    traces: str | None = setting(None, names="traces")  # q_lambda: accumulating or replacing traces
+    trace_length: int | None = setting(None, at_least(1, " (steps a trace keeps)"))  # q_lambda's ring buffer
+    planning_steps: int | None = setting(None, at_least(0, " (planning updates per env step)"))  # dyna_q
 
 
 @dataclass

@@ -195,8 +195,13 @@ def test_relative_reference_path_with_job_chdir(tmp_path):
         (["output.figures=1"], "output.figures=1 must be true or false"),
         (["train.episode_end=never"], "train.episode_end='never' is unknown; allowed: ['fixed', 'last_bins']"),
         (["system.integrator=heun"], "system.integrator='heun' is unknown; allowed: ['euler', 'rk4']"),
-        (["learner.name=sarsa"], "learner.name='sarsa' is unknown; allowed: ['q_learning']"),
-        (["learner=sarsa"], "learner='sarsa' is unknown; allowed: ['q_learning'] (conf/learner/)"),
+        (["learner.name=sarsa"], "learner.name='sarsa' is unknown; allowed: ['double_q', 'dyna_q', "
+                                 "'expected_sarsa', 'q_lambda', 'q_learning']"),
+        (["learner=sarsa"], "learner='sarsa' is unknown; allowed: ['double_q', 'dyna_q', 'expected_sarsa', "
+                            "'q_lambda', 'q_learning'] (conf/learner/)"),
+        (["learner=q_lambda", "learner.trace_decay=1.5"], "learner.trace_decay=1.5 is out of range; allowed: [0, 1]"),
+        (["learner.planning_steps=3"], "learner.planning_steps=3 is not a setting of learner=q_learning; its "
+                                       "settings: []"),
         (["mdp=tunned"], "mdp='tunned' is unknown; allowed: ['authors_code', 'literal', 'tracking', 'tuned'] "
                          "(conf/mdp/)"),
         (["+grid={train.stop_patience: [10, 2.5]}"], "grid.train.stop_patience=2.5 must be a whole number"),
