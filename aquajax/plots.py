@@ -36,7 +36,8 @@ def growth_figure(result: PointResult, days: np.ndarray, seed: int, title: str =
                         label=f"range over {len(r.w)} seeds")
     ax.plot(days, r.w[seed], "C0", lw=1.5, label=f"greedy policy (seed {seed}, MAPE {mape[seed]:.2f} %)")
     for k, (name, b) in enumerate(result.baselines.items()):
-        style = dict(lw=1.0, alpha=0.8, color=f"C{(k + 2) % 10}")
+        # tab20 past its two blues (the learner's): ten baselines, ten colours
+        style = dict(lw=1.0, alpha=0.8, color=plt.cm.tab20((k + 2) % 20))
         ax.plot(days, b.rollout.w, **style, label=BASELINE_LABELS[name])
         axes[1].plot(days[:-1], b.rollout.f, **style)
         if b.rollout.T.std() > 0:

@@ -166,11 +166,11 @@ def summarise(outcome: Outcome, target: float) -> dict:
 def table(rows: dict[str, dict], scenario: str) -> str:
     """One screen: per policy the median and 5-95 % range of MAPE, median final weight and feed."""
     lines = [f"[aquajax] robustness under disturbance={scenario} (median, 5-95 % over cages):",
-             f"  {'policy':<16}{'cages':>6}{'MAPE %':>9}{'5-95 %':>17}{'final g':>9}{'feed g':>9}"
+             f"  {'policy':<20}{'cages':>6}{'MAPE %':>9}{'5-95 %':>17}{'final g':>9}{'feed g':>9}"
              f"{'within 5 %':>11}{'s':>7}"]
     for name, r in rows.items():
         m = r["mape"]
-        lines.append(f"  {name:<16}{r['cages']:>6}{m['p50']:>9.2f}{m['p5']:>8.2f} - {m['p95']:<7.2f}"
+        lines.append(f"  {name:<20}{r['cages']:>6}{m['p50']:>9.2f}{m['p5']:>8.2f} - {m['p95']:<7.2f}"
                      f"{r['final_weight']['p50']:>9.1f}{r['total_food']['p50']:>9.1f}"
                      f"{100 * r['share_within_5pct']:>10.0f}%{r['seconds']:>7.1f}")
     return "\n".join(lines)

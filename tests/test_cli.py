@@ -194,7 +194,8 @@ def _check_every_output(out, console, first="oracle"):
 
 def _check_baselines_json(out):
     payload = json.loads((out / "baselines.json").read_text())
-    assert list(payload["baselines"]) == ["oracle", "mpc", "dp", "table_search", "dp_fine", "farm_table", "constant"]
+    assert list(payload["baselines"]) == ["oracle", "mpc", "dp", "table_search", "dp_fine", "farm_table", "constant",
+                                          "feedback", "inverse", "inverse_continuous"]
     fields = {"mape", "mape_ref", "mae", "rmse", "total_food", "final_weight", "fcr", "objective", "seconds"}
     for name, row in payload["baselines"].items():
         assert set(row) == fields, name
