@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import discretise, env, forcing, growth, reference, rewards, schema, train
+from aquajax import discretise, env, forcing, growth, policy, reference, rewards, schema, train
 from aquajax.baselines import control, farm, suite
 
 # Warnings of resolve() (values accepted under system.allow_out_of_range, a tank's ignored forcing
@@ -54,6 +54,7 @@ class Setup(NamedTuple):
     seeds: int
     seed: int
     harvest_at_last_bins: bool = False  # evaluation: harvest on reaching the last time and weight bin
+    unvisited: str = "nearest"  # evaluation: what a table deploys where training never went (policy.RULES)
     baselines: suite.Options = suite.Options()  # baselines evaluated after training, and their settings
     stocking: int = 1000  # fish per cage or tank (system.stocking), a whole number >= 1
     train_disturbance: Any = None  # disturbance.Scenario each env of a run draws its cage from, or None
@@ -78,7 +79,7 @@ def names() -> dict[str, tuple[str, ...]]:
             "timing": rewards.TIMINGS, "growth_preset": tuple(growth.PRESETS),
             "growth_param": growth.GrowthParams._fields, "episode_end": train.EPISODE_ENDS,
             "stop_on": train.STOP_ON, "baseline": suite.NAMES, "learner": tuple(learners.NAMES),
-            "traces": q_lambda.TRACES}
+            "traces": q_lambda.TRACES, "unvisited": policy.RULES}
 
 
 def compose(overrides: Sequence[str] = ()) -> Any:
@@ -499,7 +500,7 @@ def resolve(cfg: Any) -> Setup:
         experiment=cfg["experiment"], mdp=cfg["mdp_name"], reward=cfg["reward"]["kind"], reference=ref,
         static=_static(cfg, env_cfg, grid), params=train.TrainParams(env_params, _agent(cfg, grid)),
         grid=_grid(cfg), seeds=t["seeds"], seed=cfg["seed"],
-        harvest_at_last_bins=cfg["evaluate"]["harvest_at_last_bins"],
+        harvest_at_last_bins=cfg["evaluate"]["harvest_at_last_bins"], unvisited=cfg["evaluate"]["unvisited"],
         baselines=_baselines(cfg),
         stocking=cfg["system"]["stocking"], train_disturbance=scenario if t["disturbance"] else None,
         train_disturbance_seed=t["disturbance_seed"], learner=cfg["learner"]["name"],
@@ -594,7 +595,7 @@ def describe(setup: Setup) -> dict[str, Any]:
         "dw": s.grid.dw, "dt": s.grid.dt, "envs_per_run": s.n_envs, "episodes": s.episodes,
         "episode_end": s.episode_end, "max_steps": s.max_steps, "stop_on": s.stop_on,
         "seeds": setup.seeds, "seed": setup.seed, "reference": setup.reference.name,
-        "harvest_at_last_bins": setup.harvest_at_last_bins,
+        "harvest_at_last_bins": setup.harvest_at_last_bins, "unvisited": setup.unvisited,
         "baselines": list(setup.baselines.names),
         "train_disturbance": None if setup.train_disturbance is None else dict(
             setup.train_disturbance._asdict(), seed=setup.train_disturbance_seed), "stocking": setup.stocking,

@@ -65,6 +65,11 @@ class EnvConfig(NamedTuple):
         return self.max_steps or self.horizon
 
 
+def max_feed_actions(config: EnvConfig) -> Array:
+    """(A,) bool: the actions that apply the largest feeding level (action = i_feed * n_temp + i_temp)."""
+    return (jnp.arange(config.n_actions) // config.n_temp) == config.n_feed - 1
+
+
 def with_episode_end(config: EnvConfig, episode_end: str, max_steps: int | None) -> EnvConfig:
     """``config`` whose episodes end as ``episode_end`` says (``max_steps``: the ``last_bins`` cap;
     None or ignored for ``fixed``: the culture period)."""

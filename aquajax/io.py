@@ -76,7 +76,10 @@ def write_metrics(path: Path, result: PointResult, settings: dict) -> dict:
 def write_tables(path: Path, result: PointResult, setup) -> None:
     """q_tables.npz: the tables and what is needed to read them without aquajax.
 
-    State s = t_bin * n_wbins + w_bin; action a = i_feed * n_temp + i_temp.
+    State s = t_bin * n_wbins + w_bin; action a = i_feed * n_temp + i_temp. ``policy`` (seeds, S)
+    is the action each table deploys under the rule ``unvisited`` (:mod:`aquajax.policy`: the
+    argmax over the actions ``tried`` (seeds, S, A) in training, the nearest visited weight bin's
+    action in a state never visited), which every evaluation and ``schedule.csv`` follow.
     ``weight_edges_g`` (n_wbins + 1,) are the weight bins' edges (the first bin also holds
     lighter fish, the last edge is inf); ``time_edges_days`` (n_tbins + 1,) the time bins'
     edges in decision steps (the last bin also holds the steps past the culture period).
@@ -90,7 +93,7 @@ def write_tables(path: Path, result: PointResult, setup) -> None:
         temperatures = np.full(1, np.nan)  # a cage's temperature is the water's, not an action
     np.savez_compressed(
         path, q=result.q, episodes=result.episodes, converged=result.converged,
-        policy=np.argmax(result.q, axis=-1).astype(np.int32),
+        policy=result.policy.astype(np.int32), tried=result.tried, unvisited=np.asarray(setup.unvisited),
         policy_changes=result.policy_changes.astype(np.int32),
         feed_levels=np.asarray(setup.params.env.feed_levels), temperatures_C=temperatures,
         n_temp=np.asarray(setup.static.env.n_temp), weight_edges_g=w_edges, time_edges_days=t_edges,

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import jax
 import numpy as np
 
-from aquajax import config, evaluate, runner, train
+from aquajax import config, env, evaluate, metrics, policy, qlearning, runner, train
 from aquajax.baselines import dp, suite
 from aquajax.evaluate import Rollout
 
@@ -21,6 +21,8 @@ from aquajax.evaluate import Rollout
 class PointResult(NamedTuple):
     point: dict  # grid values of this point ({} without a grid)
     q: np.ndarray  # (seeds, S, A) trained tables
+    policy: np.ndarray  # (seeds, S) int32, the action each table deploys (policy.deployed, evaluate.unvisited)
+    tried: np.ndarray  # (seeds, S, A) bool, the entries training moved from their initial value
     episodes: np.ndarray  # (seeds,) episodes each run trained
     converged: np.ndarray  # (seeds,) bool, stopping rule met before the episode budget
     policy_changes: np.ndarray  # (seeds, N) states whose greedy action changed per episode (-1 after stop)
@@ -45,7 +47,17 @@ class RunInfo(NamedTuple):
     runs: int
 
 
-_evaluate_all = jax.jit(jax.vmap(evaluate.evaluate, in_axes=(0, 0, None, None, None)), static_argnums=(2, 3, 4))
+def _evaluate_one(q, params: train.TrainParams, static: train.TrainStatic, rule: str, harvest: bool):
+    """One run's table: the policy it deploys (:func:`policy.deployed`), its rollout and metrics."""
+    cfg, grid = static.env, static.grid
+    q_initial = qlearning.initial_table(grid.n_states, cfg.n_actions, env.max_feed_actions(cfg),
+                                        params.agent.q_init, params.agent.q_init_max_feed)
+    actions = policy.deployed(q, q_initial, grid, rule)
+    rollout = evaluate.policy_rollout(actions, params.env, cfg, grid, harvest)
+    return actions, policy.tried(q, q_initial), rollout, metrics.summary(rollout.w, rollout.w_ref, rollout.ration)
+
+
+_evaluate_all = jax.jit(jax.vmap(_evaluate_one, in_axes=(0, 0, None, None, None)), static_argnums=(2, 3, 4))
 
 
 def run(
@@ -69,7 +81,7 @@ def run(
     static = setup.static
 
     def probe(state):
-        mape = evaluate_tables(setup, params, train.tables(state))[1]["mape"]
+        mape = evaluate_tables(setup, params, train.tables(state))[3]["mape"]
         return f"greedy MAPE {float(np.median(np.asarray(mape))):.2f} % (median)"
 
     result = runner.fit(static, params, keys, progress=progress, checkpoint=checkpoint,
@@ -81,9 +93,10 @@ def run(
 
 
 def evaluate_tables(setup: config.Setup, params: train.TrainParams, q: jax.Array):
-    """Greedy rollouts and metrics of tables ``q`` (R, S, A) (padded rows allowed) on their runs' systems."""
+    """Tables ``q`` (R, S, A) (padded rows allowed) on their runs' systems: the policies they deploy
+    (R, S), the entries they tried (R, S, A), their rollouts and metrics (leaves (R, ...))."""
     s = setup.static
-    return _evaluate_all(q[:, : s.grid.n_states], params.env, s.env, s.grid, setup.harvest_at_last_bins)
+    return _evaluate_all(q[:, : s.grid.n_states], params, s, setup.unvisited, setup.harvest_at_last_bins)
 
 
 def results(setup: config.Setup, params: train.TrainParams, points: list[dict], result: runner.FitResult,
@@ -93,7 +106,8 @@ def results(setup: config.Setup, params: train.TrainParams, points: list[dict], 
     static = setup.static
     state = result.state
     q = train.tables(state)[:, : static.grid.n_states]
-    rollouts, metrics = evaluate_tables(setup, params, q)
+    deployed, tried, rollouts, scores = evaluate_tables(setup, params, q)
+    deployed, tried = np.asarray(deployed), np.asarray(tried)
     episodes = np.asarray(state.episode)
     converged = np.asarray(train.converged(state.unchanged, params.agent.stop_patience))
     q = np.asarray(q)
@@ -113,11 +127,13 @@ def results(setup: config.Setup, params: train.TrainParams, points: list[dict], 
         out.append(PointResult(
             point=point,
             q=q[sl],
+            policy=deployed[sl],
+            tried=tried[sl],
             episodes=episodes[sl],
             converged=converged[sl],
             policy_changes=result.policy_changes[sl],
             rollout=jax.tree_util.tree_map(lambda x, sl=sl: np.asarray(x)[sl], rollouts),
-            metrics={k: np.asarray(v)[sl] for k, v in metrics.items()},
+            metrics={k: np.asarray(v)[sl] for k, v in scores.items()},
             objective=np.asarray(rollouts.reward).sum(axis=-1)[sl],
             baselines={name: _point_of(r, i) for name, r in baselines.items()},
             dp_agreement=None if agreement is None else agreement[sl],

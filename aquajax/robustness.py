@@ -2,8 +2,10 @@
 
     aquajax-robustness RUN_DIR disturbance=all cages=4096 seed=0
 
-The policies are those of the run: each seed's greedy Q-table (acting on the
-weight measured each day), and the baselines recomputed on the run's nominal
+The policies are those of the run: each seed's Q-table, deploying what the run
+deploys (``evaluate.unvisited``, or ``unvisited=argmax|nearest`` here: the rule for
+states training never visited, :mod:`aquajax.policy`) and acting on the weight
+measured each day, and the baselines recomputed on the run's nominal
 model: the oracle's open-loop schedule, MPC re-planning every day from the
 measured weight with the nominal model, the DP and searched tables, the
 fine-grid DP's value function, the farm feeding table, the constant
@@ -34,7 +36,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import config, disturbance, env, evaluate, metrics
+from aquajax import config, disturbance, env, evaluate, metrics, policy, qlearning
 from aquajax.baselines import control, dp, farm, feedback, inverse, suite
 
 PERCENTILES = (5, 25, 50, 75, 95)
@@ -60,9 +62,19 @@ def _timed_over(fn, plants: env.EnvParams) -> Outcome:
 
 
 def _table_policy(q: np.ndarray, cfg: env.EnvConfig, grid):
-    """A table's greedy policy acting on the weight measured each day."""
+    """A model-based table's greedy policy (every entry solved) acting on the weight measured each day."""
     table = jnp.asarray(q)
     return lambda plant: _score(evaluate.greedy_rollout(table, plant, cfg, grid))
+
+
+def _learnt_policy(q: np.ndarray, setup: config.Setup):
+    """A trained table's deployed policy (:func:`aquajax.policy.deployed` under ``setup.unvisited``)
+    acting on the weight measured each day."""
+    cfg, grid, agent = setup.static.env, setup.static.grid, setup.params.agent
+    q_initial = qlearning.initial_table(grid.n_states, cfg.n_actions, env.max_feed_actions(cfg), agent.q_init,
+                                        agent.q_init_max_feed)
+    actions = policy.deployed(jnp.asarray(q), q_initial, grid, setup.unvisited)
+    return lambda plant: _score(evaluate.policy_rollout(actions, plant, cfg, grid))
 
 
 def policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options | None = None) -> dict:
@@ -80,7 +92,7 @@ def policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options |
 def _policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options | None) -> dict:
     options = setup.baselines if options is None else options
     nominal, cfg, grid = setup.params.env, setup.static.env, setup.static.grid
-    out = {f"q_seed{i}": _table_policy(q, cfg, grid) for i, q in enumerate(np.asarray(q_tables))}
+    out = {f"q_seed{i}": _learnt_policy(q, setup) for i, q in enumerate(np.asarray(q_tables))}
     found = suite.run(options._replace(names=tuple(n for n in options.names if n != "mpc")),
                       jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], nominal),
                       jnp.asarray(setup.params.agent.gamma)[None], cfg, grid,
@@ -216,14 +228,21 @@ def load_run(run_dir: Path) -> tuple[config.Setup, np.ndarray]:
         return setup, data["q"]
 
 
-def run(run_dir: Path, scenario_name: str, overrides: dict, cages: int, seed: int, mpc_cages: int) -> Path:
-    """Evaluate a run's policies under a scenario; write robustness.json and .png; return the directory."""
+def run(run_dir: Path, scenario_name: str, overrides: dict, cages: int, seed: int, mpc_cages: int,
+        unvisited: str | None = None) -> Path:
+    """Evaluate a run's policies under a scenario; write robustness.json and .png; return the directory.
+
+    ``unvisited``: the rule the tables deploy where training never went (:data:`aquajax.policy.RULES`);
+    None: the run's ``evaluate.unvisited``."""
     if scenario_name not in disturbance.NAMES:
         raise ValueError(f"unknown disturbance {scenario_name!r}; allowed: {list(disturbance.NAMES)}")
     if cages < 1 or mpc_cages < 0:
         raise ValueError(f"cages={cages} must be >= 1 and mpc_cages={mpc_cages} >= 0")
     scenario = config.scenario(scenario_name, overrides)  # composed as aquajax-train disturbance=<name> would
+    if unvisited is not None and unvisited not in policy.RULES:
+        raise ValueError(f"unvisited={unvisited!r} is unknown; allowed: {list(policy.RULES)}")
     setup, q = load_run(run_dir)
+    setup = setup if unvisited is None else setup._replace(unvisited=unvisited)
     if mpc_cages == 0:
         setup = setup._replace(baselines=setup.baselines._replace(
             names=tuple(n for n in setup.baselines.names if n != "mpc")))
@@ -233,7 +252,7 @@ def run(run_dir: Path, scenario_name: str, overrides: dict, cages: int, seed: in
     where = Path(run_dir) / "robustness" / scenario_name
     where.mkdir(parents=True, exist_ok=True)
     payload = {"scenario": scenario._asdict(), "cages": cages, "seed": seed, "target_final_weight": target,
-               "policies": rows}
+               "unvisited": setup.unvisited, "policies": rows}
     (where / "robustness.json").write_text(json.dumps(payload, indent=2) + "\n")
     import matplotlib
 
@@ -253,9 +272,10 @@ def _parse(argv: list[str] | None):
         epilog="example: aquajax-robustness outputs/2026-12-14/06-30-00 disturbance=all cages=4096 seed=0; "
                "override a scenario's value with disturbance.<field>=value (see conf/disturbance/).")
     parser.add_argument("run_dir", type=Path, help="a finished aquajax-train run directory (or a point_NNN/ of a grid)")
-    parser.add_argument("settings", nargs="*", help="disturbance=NAME cages=N seed=S mpc_cages=M disturbance.FIELD=V")
+    parser.add_argument("settings", nargs="*", help="disturbance=NAME cages=N seed=S mpc_cages=M "
+                        "unvisited=nearest|argmax disturbance.FIELD=V")
     args = parser.parse_args(argv)
-    opts = {"disturbance": "all", "cages": "4096", "seed": "0", "mpc_cages": "32"}
+    opts = {"disturbance": "all", "cages": "4096", "seed": "0", "mpc_cages": "32", "unvisited": None}
     fields = {}
     for item in args.settings:
         key, sep, value = item.partition("=")
@@ -271,13 +291,13 @@ def _parse(argv: list[str] | None):
         numbers = {k: int(opts[k]) for k in ("cages", "seed", "mpc_cages")}
     except ValueError as err:
         raise ValueError(f"cages, seed and mpc_cages must be whole numbers ({err})") from None
-    return args.run_dir, opts["disturbance"], fields, numbers
+    return args.run_dir, opts["disturbance"], fields, dict(numbers, unvisited=opts["unvisited"])
 
 
 def main(argv: list[str] | None = None) -> None:
     try:
         run_dir, name, fields, n = _parse(argv)
-        run(run_dir, name, fields, n["cages"], n["seed"], n["mpc_cages"])
+        run(run_dir, name, fields, n["cages"], n["seed"], n["mpc_cages"], n["unvisited"])
     except ValueError as err:
         print(f"aquajax-robustness: error: {err}", file=sys.stderr)
         sys.exit(2)
