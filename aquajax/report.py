@@ -323,25 +323,31 @@ def render(table: str, rows: list[Row], title: str) -> tuple[str, list[list[str]
     return "\n".join(md) + "\n", [header] + table_rows
 
 
-BASELINE_COLUMNS = ("oracle", "mpc", "dp", "dp_fine", "farm_table", "constant")
+BASELINE_COLUMNS = ("oracle", "inverse", "inverse_continuous", "mpc", "table_search", "dp", "dp_fine", "feedback",
+                    "farm_table", "constant")
+GAPS = (("oracle", "oracle"), ("table_search", "best table"), ("dp", "DP"))  # the learner's gap to each
 
 
 def _baseline_table(keys: tuple, rows: list[Row]) -> list[str]:
-    """Markdown lines: MAPE of Q-learning beside each baseline, and its gap to the oracle and to DP."""
+    """Markdown lines: MAPE of the learner beside each baseline, and its gap to the oracle, to the
+    best table (table search) and to the table DP."""
     present = [b for b in BASELINE_COLUMNS if any(b in r.baselines for r in rows)]
     if not present:
         return []
-    heads = {"oracle": "oracle", "mpc": "MPC", "dp": "DP", "dp_fine": "DP fine", "farm_table": "farm table",
-             "constant": "constant"}
+    heads = {"oracle": "oracle", "inverse": "inverse", "inverse_continuous": "inverse (continuous)", "mpc": "MPC",
+             "table_search": "best table", "dp": "DP", "dp_fine": "DP fine", "feedback": "feedback",
+             "farm_table": "farm table (strawman)", "constant": "constant (strawman)"}
     md = ["", "## Baselines (MAPE %, same reference, system and reward)", "",
-          "Gap = Q-learning's mean MAPE minus the baseline's, in percentage points.", "",
-          "| " + " | ".join(keys) + " | Q-learning | " + " | ".join(heads[b] for b in present)
-          + " | gap to oracle | gap to DP |",
-          "|" + "---|" * (len(keys) + len(present) + 3)]
+          "Gap = the learner's mean MAPE minus the baseline's, in percentage points. The best table is table "
+          "search's (the best table of the learner's own grid found); the farm table and the constant ration "
+          "are strawmen (the chart overfeeds under this model, a constant ration starves the young fish).", "",
+          "| " + " | ".join(keys) + " | learner | " + " | ".join(heads[b] for b in present) + " | "
+          + " | ".join(f"gap to {label}" for _, label in GAPS) + " |",
+          "|" + "---|" * (len(keys) + len(present) + 1 + len(GAPS))]
     for r in rows:
         q = r.ours["mape"]["mean"]
         cells = [f"{r.baselines[b]['mape']:.2f}" if b in r.baselines else "-" for b in present]
-        gaps = [f"{q - r.baselines[b]['mape']:+.2f}" if b in r.baselines else "-" for b in ("oracle", "dp")]
+        gaps = [f"{q - r.baselines[b]['mape']:+.2f}" if b in r.baselines else "-" for b, _ in GAPS]
         md.append("| " + " | ".join(map(_cell, r.key)) + f" | {q:.2f} +- {r.ours['mape']['std']:.2f} | "
                   + " | ".join(cells) + " | " + " | ".join(gaps) + " |")
     return md

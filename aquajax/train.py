@@ -373,9 +373,7 @@ def _episode(core: _Core, state: TrainState, params: TrainParams, series: env.En
 
 
 def _init(core: _Core, keys: Array, params: TrainParams) -> TrainState:
-    cfg = core.static.env
-    max_feed = (jnp.arange(cfg.n_actions) // cfg.n_temp) == cfg.n_feed - 1
-    learner_state = core.learner.init(params.agent, max_feed)
+    learner_state = core.learner.init(params.agent, env.max_feed_actions(core.static.env))
     n_runs = keys.shape[0]
     policy = (jnp.zeros((table_states(core.static), n_runs), jnp.int32) if core.memory == "incremental"
               else _remembered(core, learner_state, params))

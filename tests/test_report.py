@@ -98,12 +98,14 @@ def test_no_paper_line_for_any_other_run():
 def test_report_puts_baselines_beside_each_row(tmp_path):
     _write(tmp_path, "point_000", 3000.0, [100.0, 110.0, 105.0], [5.0, 5.2, 4.8])
     _write(tmp_path, "point_001", 6000.0, [80.0, 85.0, 82.0], [6.0, 6.0, 6.0])
-    baselines = {"oracle": {"mape": 0.75}, "dp": {"mape": 5.5}, "farm_table": {"mape": 81.4}}
+    baselines = {"oracle": {"mape": 0.75}, "dp": {"mape": 5.5}, "farm_table": {"mape": 81.4},
+                 "table_search": {"mape": 0.94}}
     (tmp_path / "point_000" / "baselines.json").write_text(json.dumps({"baselines": baselines}))
     text = report.write_report(tmp_path).read_text()
-    assert "| t_eps | Q-learning | oracle | DP | farm table | gap to oracle | gap to DP |" in text
-    assert "| 3000 | 5.00 +- 0.10 | 0.75 | 5.50 | 81.40 | +4.25 | -0.50 |" in text
-    assert "| 6000 | 6.00 +- 0.10 | - | - | - | - | - |" in text  # a run without baselines.json
+    assert ("| t_eps | learner | oracle | best table | DP | farm table (strawman) | gap to oracle | "
+            "gap to best table | gap to DP |") in text
+    assert "| 3000 | 5.00 +- 0.10 | 0.75 | 0.94 | 5.50 | 81.40 | +4.25 | +4.06 | -0.50 |" in text
+    assert "| 6000 | 6.00 +- 0.10 | - | - | - | - | - | - | - |" in text  # a run without baselines.json
 
 
 def test_report_refuses_duplicate_configurations(tmp_path):
