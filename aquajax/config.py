@@ -54,7 +54,7 @@ class Setup(NamedTuple):
     seeds: int
     seed: int
     harvest_at_last_bins: bool = False  # evaluation: harvest on reaching the last time and weight bin
-    unvisited: str = "nearest"  # evaluation: what a table deploys where training never went (policy.RULES)
+    unvisited: str = "argmax"  # evaluation: what a table deploys where training never went (policy.RULES)
     baselines: suite.Options = suite.Options()  # baselines evaluated after training, and their settings
     stocking: int = 1000  # fish per cage or tank (system.stocking), a whole number >= 1
     train_disturbance: Any = None  # disturbance.Scenario each env of a run draws its cage from, or None

@@ -78,8 +78,9 @@ def write_tables(path: Path, result: PointResult, setup) -> None:
 
     State s = t_bin * n_wbins + w_bin; action a = i_feed * n_temp + i_temp. ``policy`` (seeds, S)
     is the action each table deploys under the rule ``unvisited`` (:mod:`aquajax.policy`: the
-    argmax over the actions ``tried`` (seeds, S, A) in training, the nearest visited weight bin's
-    action in a state never visited), which every evaluation and ``schedule.csv`` follow.
+    argmax, or the argmax over the actions ``tried`` (seeds, S, A) in training and the nearest
+    visited weight bin's action in a state never visited), which every evaluation and
+    ``schedule.csv`` follow.
     ``weight_edges_g`` (n_wbins + 1,) are the weight bins' edges (the first bin also holds
     lighter fish, the last edge is inf); ``time_edges_days`` (n_tbins + 1,) the time bins'
     edges in decision steps (the last bin also holds the steps past the culture period).

@@ -8,10 +8,15 @@ visited takes action 0, the lowest ration. A cage that falls behind the trajecto
 training then starves further (measured in docs/robustness.md). ``evaluate.unvisited`` chooses
 the rule (:data:`RULES`):
 
-- ``"argmax"``: the table's argmax in every state (the paper's greedy policy, read literally);
-- ``"nearest"`` (default): in a visited state, the argmax over the actions tried there; a state
+- ``"argmax"`` (default): the table's argmax in every state (the paper's greedy policy, read
+  literally);
+- ``"nearest"``: in a visited state, the argmax over the actions tried there; a state
   never visited takes the action of the nearest visited weight bin of its time bin (the lighter
   one where two are equally near); a time bin without a visited state keeps the argmax.
+
+Neither rule rescues a cage that leaves the trajectories of training: on 4096 cages with a
+seasonal temperature swing, ``nearest`` cuts the tables' worst 5 % of MAPE by a half to two
+thirds but raises their median (docs/robustness.md), so the default stays the paper's argmax.
 
 An entry counts as **tried** when it differs from the table's initial value
 (:func:`tried`): a TD update moves an entry unless its target equals it exactly, which the
@@ -36,7 +41,7 @@ def tried(q: Array, q_initial: Array) -> Array:
     return q != q_initial
 
 
-def deployed(q: Array, q_initial: Array, grid: Discretiser, rule: str = "nearest") -> Array:
+def deployed(q: Array, q_initial: Array, grid: Discretiser, rule: str = "argmax") -> Array:
     """The action (S,) int32 a table ``q`` (S, A) deploys in each state under ``rule`` (:data:`RULES`)."""
     if rule not in RULES:
         raise ValueError(f"unknown evaluate.unvisited {rule!r}; allowed: {list(RULES)}")

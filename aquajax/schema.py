@@ -256,7 +256,7 @@ class TrainConfig:
 @dataclass
 class EvaluateConfig:
     harvest_at_last_bins: bool = setting(False)
-    unvisited: str = setting("nearest", names="unvisited")  # aquajax.policy.RULES
+    unvisited: str = setting("argmax", names="unvisited")  # aquajax.policy.RULES
 
 
 @dataclass

@@ -60,7 +60,7 @@ grid: {}
 
 evaluate:
   harvest_at_last_bins: false  # greedy evaluation: hold the weight (no more feed) once the fish reaches the last time and weight bin, the authors' terminal rule
-  unvisited: nearest  # what a table deploys where training never went: nearest (tried actions only; an unvisited state takes the nearest visited weight bin's action) or argmax (the plain argmax, initial values included); aquajax/policy.py
+  unvisited: argmax  # what a table deploys where training never went: argmax (the paper's greedy policy, initial values included) or nearest (tried actions only; an unvisited state takes the nearest visited weight bin's action); aquajax/policy.py, measured in docs/robustness.md
 
 # Baselines evaluated after training on the same reference, system, forcing and reward (docs/baselines.md); [] for none, e.g. baselines=[oracle,dp]. Each writes its row of baselines.json.
 #   oracle     open-loop optimal schedule (L-BFGS through the growth model): the upper bound
