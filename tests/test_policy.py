@@ -56,8 +56,9 @@ def test_an_unknown_rule_is_a_one_line_error():
 def test_a_trained_run_deploys_only_tried_actions_where_it_learnt():
     from aquajax import pipeline
 
-    setup = config.resolve(config.compose(["train.episodes=30", "train.seeds=2", "baselines=[]", "evaluate.unvisited=nearest",
-                                           "reference.last_day=41", "discretise.w_max=60"]))
+    setup = config.resolve(config.compose(["train.episodes=30", "train.seeds=2", "baselines=[]",
+                                           "evaluate.unvisited=nearest", "reference.last_day=41",
+                                           "discretise.w_max=60"]))
     (result,), _ = pipeline.run(setup, progress=False)
     visited = result.tried.any(axis=-1)  # (seeds, S)
     assert visited.any() and not visited.all()
