@@ -46,7 +46,7 @@ def test_grid_keys_are_derived_from_the_schema():
     assert config.GRID_KEYS == schema.grid_keys()
     assert set(config.GRID_KEYS) == {
         "agent.alpha", "agent.gamma", "agent.eps0", "agent.t_eps", "agent.q_init", "agent.q_init_max_feed",
-        "train.stop_patience", "reward.lam", "reward.kind", "system.step_days"}
+        "train.stop_patience", "reward.lam", "reward.kind", "system.step_days", "learner.trace_decay"}
     for key, (group, name) in config.GRID_KEYS.items():  # a leaf of train.TrainParams
         assert name in {"agent": train.AgentParams, "env": env.EnvParams}[group]._fields, key
     setup = config.resolve(config.compose(["+grid={system.step_days: [1, 2], growth.rho: [0.9]}"]))
