@@ -12,6 +12,9 @@ with ``aquajax-bench`` before and after.
   traces of the trainer's step (one device) the chains took 110 us against 240 us for the
   reductions on 1024 rows of 49 tank actions; for 11 cage actions the two were within the noise
   (1.5e7 against 1.2e7-2.1e7 env-steps/s, 1024 runs, 2 devices). More than 64 actions: untested.
+  The row mean (:func:`row_mean`, expected SARSA's) likewise, summed in action order (the one
+  function here whose last bit may differ from its ``jnp`` form): 4 cage runs of 11 actions pinned
+  to one core, 0.68 s per 100 episodes against 1.13 s with ``jnp.mean``.
 - **Computed once** (:func:`computed_once`): XLA:CPU fuses cheap elementwise producers (the env
   step) into each consumer, and recomputes them per element of a consumer that reads them many
   times (a scatter, a gather of rows); an ``optimization_barrier`` does not stop it (the CPU
@@ -48,6 +51,17 @@ def row_max(q: Array) -> Array:
     for i in range(1, q.shape[-1]):
         best = jnp.maximum(best, q[..., i])
     return best
+
+
+def row_mean(q: Array) -> Array:
+    """mean over the last (action) axis, as ``jnp.mean(q, -1)`` but summed in action order (unrolled
+    like :func:`row_max`), which may round the last bit differently from XLA's reduction."""
+    if q.shape[-1] >= REDUCE_FROM:
+        return jnp.mean(q, axis=-1)
+    total = q[..., 0]
+    for i in range(1, q.shape[-1]):
+        total = total + q[..., i]
+    return total / q.shape[-1]
 
 
 def row_argmax(q: Array, axis: int = -1) -> Array:

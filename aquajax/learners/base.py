@@ -18,7 +18,8 @@ Conventions the trainer and the runner rely on:
 
 - every leaf of a learner's state has the run axis second (per-state arrays (S, R, ...));
   its field ``q`` (S, R, A) holds the values the greedy policy reads (:mod:`aquajax.table`
-  layout);
+  layout); a run's entries hold nothing that depends on its place in the batch (no flat
+  position of the batch's table: the runner splits, pads and joins runs between chunks);
 - a ``cursor`` is what the learner keeps about the envs' current states within an episode
   (e.g. their greedy actions); it is not checkpointed;
 - ``update`` learns from the transitions where ``learn`` (E, R) is True and leaves the rest
@@ -53,6 +54,7 @@ from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from aquajax import kernels, qlearning, table
@@ -153,16 +155,21 @@ def epsilon_greedy_act(shape: Shape) -> Callable[[Any, Any, Array, Array], Array
     return act
 
 
-def greedy_after(q_flat: Array, tr: Transition, n_actions: int,
-                 before: Array | None = None) -> tuple[Array, Written | None]:
+def greedy_after(q_flat: Array, tr: Transition, n_actions: int, before: Array | None = None,
+                 next_before: Array | None = None) -> tuple[Array, Written | None]:
     """The greedy actions after a step's writes to the flat tables ``q_flat`` (S * R * A,).
 
     Returns the greedy action of each env's next state (E, R) and, for a learner that wrote one
     row per run (``tr.s``) and passes ``before`` (E, R) (the cursor's greedy actions of the states
-    acted in), with one env per run, the :class:`Written` of the stopping rule; else None.
+    acted in), with one env per run, the :class:`Written` of the stopping rule; else None. Such a
+    learner may pass ``next_before`` (E, R), the next states' greedy actions before the write: with
+    one env per run only the row written changed, so a next state's row is not read again.
     """
-    greedy_next = kernels.row_argmax(table.rows(q_flat, tr.s_next, n_actions))
     if before is None or tr.s.shape[0] > 1:
-        return greedy_next, None
+        return kernels.row_argmax(table.rows(q_flat, tr.s_next, n_actions)), None
     after = kernels.row_argmax(table.rows(q_flat, tr.s[0], n_actions))
+    if next_before is None:
+        greedy_next = kernels.row_argmax(table.rows(q_flat, tr.s_next, n_actions))
+    else:
+        greedy_next = jnp.where(tr.s_next == tr.s, after, next_before)
     return greedy_next, Written(s=tr.s[0], before=before[0], after=after)

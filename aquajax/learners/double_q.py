@@ -60,7 +60,8 @@ def make(shape: Shape) -> Learner:
         """The coin's table moves toward r + discount * (the other's value at its own argmax)."""
         q, a, b, n_runs = state.q.reshape(-1), state.a.reshape(-1), state.b.reshape(-1), state.q.shape[1]
         to_a = tr.u[..., 0] < 0.5  # (E, R): table A learns
-        target = qlearning.td_target(tr.r, tr.discount, cross_value(a, b, tr.s_next, to_a, n_actions))
+        rows_a, rows_b = table.rows(a, tr.s_next, n_actions), table.rows(b, tr.s_next, n_actions)
+        target = qlearning.td_target(tr.r, tr.discount, cross_value(rows_a, rows_b, to_a))
         index = table.entry(tr.s, tr.a, n_actions, n_runs)
         a_sa, b_sa = a.at[index].get(mode="promise_in_bounds"), b.at[index].get(mode="promise_in_bounds")
         a, scratch = table.move_entries(a, cursor.scratch, index, a_sa, agent.alpha, target - a_sa, learn & to_a,
@@ -68,7 +69,8 @@ def make(shape: Shape) -> Learner:
         b, scratch = table.move_entries(b, scratch, index, b_sa, agent.alpha, target - b_sa, learn & ~to_a, n_envs)
         mean = (a.at[index].get(mode="promise_in_bounds") + b.at[index].get(mode="promise_in_bounds")) * 0.5
         q = q.at[index].set(mean, mode="promise_in_bounds")  # envs on one entry write the same mean
-        greedy_next, written = greedy_after(q, tr, n_actions, cursor.greedy)
+        next_before = kernels.row_argmax((rows_a + rows_b) * 0.5)  # the rows of q, bit for bit
+        greedy_next, written = greedy_after(q, tr, n_actions, cursor.greedy, next_before)
         new = Tables(q=q.reshape(state.q.shape), a=a.reshape(state.q.shape), b=b.reshape(state.q.shape))
         return new, Cursor(greedy=greedy_next, scratch=scratch), written
 
@@ -76,10 +78,9 @@ def make(shape: Shape) -> Learner:
                    greedy=lambda state: table.greedy(state.q), draws=1)
 
 
-def cross_value(a: Array, b: Array, s_next: Array, to_a: Array, n_actions: int) -> Array:
+def cross_value(rows_a: Array, rows_b: Array, to_a: Array) -> Array:
     """Each env's next-state value for the table that learns: B at A's greedy action where ``to_a``
-    (E, R), else A at B's; from the flat tables ``a``, ``b`` (S * R * A,) and ``s_next`` (E, R)."""
-    rows_a, rows_b = table.rows(a, s_next, n_actions), table.rows(b, s_next, n_actions)
+    (E, R), else A at B's; from the next states' rows of A and B, ``rows_a``, ``rows_b`` (E, R, A)."""
     b_at_a = jnp.take_along_axis(rows_b, kernels.row_argmax(rows_a)[..., None], axis=-1)[..., 0]
     a_at_b = jnp.take_along_axis(rows_a, kernels.row_argmax(rows_b)[..., None], axis=-1)[..., 0]
     return jnp.where(to_a, b_at_a, a_at_b)

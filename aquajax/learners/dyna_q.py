@@ -109,16 +109,19 @@ def remember(state: Model, tr: Transition, index: Array, learn: Array) -> Model:
     ``s * A + a``: a run's list holds no position of the batch, so runs may be split and joined)."""
     n_runs, n_actions, size = state.q.shape[1], state.q.shape[2], state.q.size
     write = learn if index.shape[0] == 1 else learn & ~later_repeat(index, learn)
-    fresh = write & (state.next.reshape(-1).at[index].get(mode="promise_in_bounds") < 0)
-    at = jnp.where(write, index, size)  # out of bounds: dropped
+    known = state.next.reshape(-1).at[index].get(mode="promise_in_bounds")  # -1: never visited
+    fresh = write & (known < 0)
+    # Out of bounds: dropped. The never-true known < -1 makes the model's writes depend on the read,
+    # so XLA writes the model in place instead of copying it every step (as table.scatter_mean).
+    at = jnp.where(write | (known < -1), index, size)
 
     def store(x: Array, value: Array) -> Array:
         return x.reshape(-1).at[at].set(value, mode="drop").reshape(x.shape)
 
     fresh_count = fresh.astype(jnp.int32)
     slot = state.seen + jnp.cumsum(fresh_count, axis=0) - fresh_count  # (E, R): this env's place in the list
-    where = jnp.where(fresh, slot * n_runs + jnp.arange(n_runs), state.pairs.size)
-    pairs = state.pairs.reshape(-1).at[where].set(tr.s * n_actions + tr.a, mode="drop").reshape(state.pairs.shape)
+    place = jnp.where(fresh, slot * n_runs + jnp.arange(n_runs), state.pairs.size)  # out of bounds: dropped
+    pairs = state.pairs.reshape(-1).at[place].set(tr.s * n_actions + tr.a, mode="drop").reshape(state.pairs.shape)
     return state._replace(reward=store(state.reward, tr.r), next=store(state.next, tr.s_next),
                           discount=store(state.discount, tr.discount), pairs=pairs,
                           seen=state.seen + jnp.sum(fresh_count, axis=0, keepdims=True))

@@ -56,12 +56,12 @@ def make(shape: Shape) -> Learner:
     def update(state: Tables, cursor: Cursor, tr: Transition, agent: AgentParams, learn: Array):
         """One TD step toward r + discount * v(s'), v the epsilon-greedy expectation."""
         q, n_runs = state.q.reshape(-1), state.q.shape[1]
-        v_next = expected_value(table.rows(q, tr.s_next, n_actions), tr.p_greedy)
-        target = qlearning.td_target(tr.r, tr.discount, v_next)
+        rows_next = table.rows(q, tr.s_next, n_actions)
+        target = qlearning.td_target(tr.r, tr.discount, expected_value(rows_next, tr.p_greedy))
         index = table.entry(tr.s, tr.a, n_actions, n_runs)
         q_sa = q.at[index].get(mode="promise_in_bounds")
         q, scratch = table.move_entries(q, cursor.scratch, index, q_sa, agent.alpha, target - q_sa, learn, n_envs)
-        greedy_next, written = greedy_after(q, tr, n_actions, cursor.greedy)
+        greedy_next, written = greedy_after(q, tr, n_actions, cursor.greedy, kernels.row_argmax(rows_next))
         return Tables(q=q.reshape(state.q.shape)), Cursor(greedy=greedy_next, scratch=scratch), written
 
     return Learner(init=init, start=start, act=epsilon_greedy_act(shape), update=update,
@@ -72,4 +72,4 @@ def expected_value(q_rows: Array, p_greedy: Array) -> Array:
     """The value of rows ``q_rows`` (..., R, A) under epsilon-greedy acting, greedy with probability
     ``p_greedy`` (R,): max - (1 - p) (max - mean), (..., R)."""
     best = kernels.row_argmax_max(q_rows)[1]
-    return best - (1.0 - p_greedy) * (best - jnp.mean(q_rows, axis=-1))
+    return best - (1.0 - p_greedy) * (best - kernels.row_mean(q_rows))
