@@ -179,6 +179,34 @@ def test_double_q_update_by_hand(n_envs):
         assert written is None
 
 
+def test_double_q_follows_a_plain_loop_over_random_transitions():
+    """300 random transitions (coins, terminations, next states) through the jitted update equal a
+    float64 NumPy double Q-learning, entry by entry."""
+    rng = np.random.default_rng(0)
+    learner = learners.make("double_q", Shape(S, A, 1))
+    agent = _agent(alpha=0.3)
+    state, update = learner.init(agent, jnp.zeros(A, bool)), jax.jit(learner.update)
+    tables = np.zeros((2, S, R, A))  # A and B
+    s = rng.integers(0, S, (1, R))
+    cursor = learner.start(state, jnp.asarray(s, jnp.int32))
+    for _ in range(300):
+        a, s_next = rng.integers(0, A, (1, R)), rng.integers(0, S, (1, R))
+        r, discount = rng.normal(size=(1, R)), np.where(rng.random((1, R)) < 0.1, 0.0, 0.9)
+        u = rng.random((1, R, 1))
+        tr = Transition(*(jnp.asarray(x, dtype) for x, dtype in ((s, jnp.int32), (a, jnp.int32), (r, jnp.float32),
+                        (discount, jnp.float32), (s_next, jnp.int32), (u, jnp.float32))))
+        state, cursor, _ = update(state, cursor, tr, agent, _learn(1))
+        for run in range(R):
+            learns = 0 if u[0, run, 0] < np.float32(0.5) else 1
+            mine, other = tables[learns, :, run], tables[1 - learns, :, run]
+            x, y, nx = s[0, run], a[0, run], s_next[0, run]
+            mine[x, y] += 0.3 * (r[0, run] + discount[0, run] * other[nx, np.argmax(mine[nx])] - mine[x, y])
+        s = s_next
+    np.testing.assert_allclose(state.a, tables[0], atol=1e-6)
+    np.testing.assert_allclose(state.b, tables[1], atol=1e-6)
+    assert np.count_nonzero(tables[0]) > 0.8 * tables[0].size  # the comparison is not between empty tables
+
+
 @pytest.mark.parametrize("n_envs", [1, 2])
 def test_expected_sarsa_update_by_hand(n_envs):
     """The next state's value is p max + (1 - p) mean of its row, p the probability of acting greedily."""
