@@ -143,6 +143,20 @@ def check_params(agent: AgentParams) -> None:
 # ----------------------------------------------------------------------------- shared pieces
 
 
+class GreedyCursor(NamedTuple):
+    """The cursor of a learner that keeps no more than the envs' greedy actions."""
+
+    greedy: Array  # (E, R), int32, the greedy action of each env's current state
+    scratch: Array  # (S * R * A,) all-zero scratch of table.scatter_mean (several envs), else (0,)
+
+
+def greedy_cursor(q: Array, s0: Array, n_actions: int, n_envs: int) -> GreedyCursor:
+    """The :class:`GreedyCursor` at the envs' first states ``s0`` (E, R) of tables ``q`` (S, R, A)."""
+    flat = q.reshape(-1)
+    return GreedyCursor(greedy=kernels.row_argmax(table.rows(flat, s0, n_actions)),
+                        scratch=jnp.zeros(flat.shape if n_envs > 1 else (0,)))
+
+
 def epsilon_greedy_act(shape: Shape) -> Callable[[Any, Any, Array, Array], Array]:
     """``act`` for a learner whose cursor keeps ``greedy`` (E, R), the greedy action of each env's
     current state: explore with probability 1 - ``p_greedy`` (R,) from the draws ``u`` (E, R)

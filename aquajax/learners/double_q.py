@@ -26,7 +26,16 @@ import jax
 import jax.numpy as jnp
 
 from aquajax import kernels, qlearning, table
-from aquajax.learners.base import AgentParams, Learner, Shape, Transition, epsilon_greedy_act, greedy_after
+from aquajax.learners.base import (
+    AgentParams,
+    Learner,
+    Shape,
+    Transition,
+    epsilon_greedy_act,
+    greedy_after,
+    greedy_cursor,
+)
+from aquajax.learners.base import GreedyCursor as Cursor
 
 Array = jax.Array
 SETTINGS = ()  # no learner.* settings: the agent.* hyperparameters, and the coin
@@ -38,11 +47,6 @@ class Tables(NamedTuple):
     b: Array  # (S, R, A), table B
 
 
-class Cursor(NamedTuple):
-    greedy: Array  # (E, R), int32, the greedy action (on A + B) of each env's current state
-    scratch: Array  # (S * R * A,) all-zero scratch of table.scatter_mean (several envs), else (0,)
-
-
 def make(shape: Shape) -> Learner:
     """Double Q-learning for ``shape``."""
     n_actions, n_envs = shape.n_actions, shape.n_envs
@@ -52,9 +56,7 @@ def make(shape: Shape) -> Learner:
         return Tables(q=q0, a=q0, b=q0)  # (q0 + q0) / 2 is q0
 
     def start(state: Tables, s0: Array) -> Cursor:
-        q = state.q.reshape(-1)
-        return Cursor(greedy=kernels.row_argmax(table.rows(q, s0, n_actions)),
-                      scratch=jnp.zeros(q.shape if n_envs > 1 else (0,)))
+        return greedy_cursor(state.q, s0, n_actions, n_envs)
 
     def update(state: Tables, cursor: Cursor, tr: Transition, agent: AgentParams, learn: Array):
         """The coin's table moves toward r + discount * (the other's value at its own argmax)."""

@@ -32,7 +32,16 @@ import jax
 import jax.numpy as jnp
 
 from aquajax import kernels, qlearning, table
-from aquajax.learners.base import AgentParams, Learner, Shape, Transition, epsilon_greedy_act, greedy_after
+from aquajax.learners.base import (
+    AgentParams,
+    Learner,
+    Shape,
+    Transition,
+    epsilon_greedy_act,
+    greedy_after,
+    greedy_cursor,
+)
+from aquajax.learners.base import GreedyCursor as Cursor
 
 Array = jax.Array
 SETTINGS = ("planning_steps",)  # learner.planning_steps: static
@@ -45,11 +54,6 @@ class Model(NamedTuple):
     discount: Array  # (S, R, A), the last discount seen (0: it terminated the episode)
     pairs: Array  # (S * A, R), int32, the pairs seen (s * A + a, within the run), in order of first visit
     seen: Array  # (1, R), int32, how many pairs each run has seen
-
-
-class Cursor(NamedTuple):
-    greedy: Array  # (E, R), int32, the greedy action of each env's current state
-    scratch: Array  # (S * R * A,) all-zero scratch of table.scatter_mean (several envs), else (0,)
 
 
 def make(shape: Shape, planning_steps: int = 5) -> Learner:
@@ -66,9 +70,7 @@ def make(shape: Shape, planning_steps: int = 5) -> Learner:
                      seen=jnp.zeros((1, n_runs), jnp.int32))
 
     def start(state: Model, s0: Array) -> Cursor:
-        q = state.q.reshape(-1)
-        return Cursor(greedy=kernels.row_argmax(table.rows(q, s0, n_actions)),
-                      scratch=jnp.zeros(q.shape if n_envs > 1 else (0,)))
+        return greedy_cursor(state.q, s0, n_actions, n_envs)
 
     def update(state: Model, cursor: Cursor, tr: Transition, agent: AgentParams, learn: Array):
         """The real Q-learning update, the model's memory of it, then the planning updates."""

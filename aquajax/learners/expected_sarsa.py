@@ -23,10 +23,18 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax
-import jax.numpy as jnp
 
 from aquajax import kernels, qlearning, table
-from aquajax.learners.base import AgentParams, Learner, Shape, Transition, epsilon_greedy_act, greedy_after
+from aquajax.learners.base import (
+    AgentParams,
+    Learner,
+    Shape,
+    Transition,
+    epsilon_greedy_act,
+    greedy_after,
+    greedy_cursor,
+)
+from aquajax.learners.base import GreedyCursor as Cursor
 
 Array = jax.Array
 SETTINGS = ()  # no learner.* settings: the agent.* hyperparameters, whose eps0 and t_eps set p
@@ -34,11 +42,6 @@ SETTINGS = ()  # no learner.* settings: the agent.* hyperparameters, whose eps0 
 
 class Tables(NamedTuple):
     q: Array  # (S, R, A), the tables
-
-
-class Cursor(NamedTuple):
-    greedy: Array  # (E, R), int32, the greedy action of each env's current state
-    scratch: Array  # (S * R * A,) all-zero scratch of table.scatter_mean (several envs), else (0,)
 
 
 def make(shape: Shape) -> Learner:
@@ -49,9 +52,7 @@ def make(shape: Shape) -> Learner:
         return Tables(q=table.init(shape.n_states, n_actions, max_feed, agent.q_init, agent.q_init_max_feed))
 
     def start(state: Tables, s0: Array) -> Cursor:
-        q = state.q.reshape(-1)
-        return Cursor(greedy=kernels.row_argmax(table.rows(q, s0, n_actions)),
-                      scratch=jnp.zeros(q.shape if n_envs > 1 else (0,)))
+        return greedy_cursor(state.q, s0, n_actions, n_envs)
 
     def update(state: Tables, cursor: Cursor, tr: Transition, agent: AgentParams, learn: Array):
         """One TD step toward r + discount * v(s'), v the epsilon-greedy expectation."""
