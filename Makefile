@@ -1,6 +1,7 @@
 # aquajax: two commands on a fresh machine (Python 3.11 is all it needs).
 #   make run        set up .venv if missing, install, train the default experiment, print where the outputs are
-#   make test       same set-up, then the fast tier: in-process tests on small shapes (under 5 minutes on 2 cores)
+#   make test       same set-up, then the fast tier: in-process tests on small shapes, spread over the
+#                   cores by pytest-xdist (TEST_WORKERS=auto: one worker per core; 4.6 min on 2 cores)
 # and the others:
 #   make test-all   make test, then make test-e2e: the whole suite, no test run twice (what .ci/run runs)
 #   make test-e2e   the tests make test leaves out: e2e (each starts a process: the command lines, kill and
@@ -17,6 +18,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.aquajax-installed
 ARGS   ?=
 MDPS   ?= tracking literal authors_code
+TEST_WORKERS ?= auto
 # pytest with the slowest 15 tests listed; exit 5 (it selected no test) fails, with a line saying so
 pytest = $(BIN)/python -m pytest --durations=15 $(1) $(ARGS) \
 	|| { rc=$$?; test $$rc -ne 5 || echo "make $@: pytest selected no test (exit 5)" >&2; exit $$rc; }
@@ -37,8 +39,9 @@ run: $(STAMP)
 	$(BIN)/aquajax-train $(ARGS)
 
 test: $(STAMP)
-	$(call pytest,-m "not e2e and not slow")
+	$(call pytest,-m "not e2e and not slow" -n $(TEST_WORKERS))
 
+# one test at a time: its tests start processes (pinned to cores, killed on purpose) that workers would crowd
 test-e2e: $(STAMP)
 	$(call pytest,-m "e2e or slow")
 
