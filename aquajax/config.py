@@ -60,6 +60,7 @@ class Setup(NamedTuple):
     train_disturbance: Any = None  # disturbance.Scenario each env of a run draws its cage from, or None
     train_disturbance_seed: int = 0  # seed of those draws (seed i of the batch: fold_in(key, i))
     learner: str = "q_learning"  # the learner's name (learner.name, one of aquajax.learners.NAMES)
+    q_init_from: str = "none"  # agent.q_init_from: the tables training starts from (suite.WARM_STARTS)
 
 
 def conf_dir() -> Path:
@@ -79,7 +80,7 @@ def names() -> dict[str, tuple[str, ...]]:
             "timing": rewards.TIMINGS, "growth_preset": tuple(growth.PRESETS),
             "growth_param": growth.GrowthParams._fields, "episode_end": train.EPISODE_ENDS,
             "stop_on": train.STOP_ON, "baseline": suite.NAMES, "learner": tuple(learners.NAMES),
-            "traces": q_lambda.TRACES, "unvisited": policy.RULES}
+            "traces": q_lambda.TRACES, "unvisited": policy.RULES, "warm_start": suite.WARM_STARTS}
 
 
 def compose(overrides: Sequence[str] = ()) -> Any:
@@ -482,6 +483,14 @@ def _check_points(setup: Setup, cfg: Mapping, g: growth.GrowthParams) -> None:
         log.warning(f"{problem}; accepted (system.allow_out_of_range=true)")
 
 
+def _check_warm_start(setup: Setup) -> None:
+    """A warm start holds a model-based value in every entry, so its table deploys its argmax."""
+    if setup.q_init_from != "none" and setup.unvisited != "argmax":
+        raise ValueError(f"evaluate.unvisited={setup.unvisited} needs agent.q_init_from=none; allowed with "
+                         f"agent.q_init_from={setup.q_init_from}: argmax (every entry of a warm-started table "
+                         "holds a model-based value)")
+
+
 def resolve(cfg: Any) -> Setup:
     """Typed, validated settings from a configuration (DictConfig or nested dict).
 
@@ -504,7 +513,9 @@ def resolve(cfg: Any) -> Setup:
         baselines=_baselines(cfg),
         stocking=cfg["system"]["stocking"], train_disturbance=scenario if t["disturbance"] else None,
         train_disturbance_seed=t["disturbance_seed"], learner=cfg["learner"]["name"],
+        q_init_from=cfg["agent"]["q_init_from"],
     )
+    _check_warm_start(setup)
     _check_points(setup, cfg, g)
     return setup
 
@@ -544,7 +555,21 @@ def batch(setup: Setup) -> tuple[train.TrainParams, jax.Array, list[dict[str, fl
     keys = jnp.tile(seed_keys, (len(points), 1))
     if setup.static.per_env_systems:
         stacked = stacked._replace(envs=training_systems(setup, stacked.env, len(points)))
+    if setup.q_init_from != "none":
+        stacked = stacked._replace(q0=warm_tables(setup, stacked))
     return stacked, keys, points
+
+
+def warm_tables(setup: Setup, params: train.TrainParams) -> jax.Array:
+    """Each run's initial table (R, S, A) under ``agent.q_init_from``, solved once per grid point
+    (:func:`aquajax.baselines.suite.warm_tables`) on the point's nominal system; rows beyond the
+    grid's states (a padded batch) start at 0."""
+    s, n = setup.static, setup.seeds
+    first = jax.tree_util.tree_map(lambda x: x[::n], params)
+    q = suite.warm_tables(setup.q_init_from, setup.baselines, first.env, first.agent.gamma, s.env, s.grid,
+                          s.episode_end, s.max_steps)
+    q = np.pad(q, ((0, 0), (0, train.table_states(s) - q.shape[1]), (0, 0)))
+    return jnp.repeat(jnp.asarray(q, jnp.float32), n, axis=0)
 
 
 def training_systems(setup: Setup, nominal: env.EnvParams, n_points: int) -> env.EnvParams:
@@ -584,6 +609,15 @@ def _described_learner(setup: Setup) -> dict[str, Any]:
     return {"learner_settings": own} if own else {}
 
 
+def _described_warm_start(setup: Setup) -> dict[str, Any]:
+    """``{"q_init_from": kind, "warm_start_options": {...}}`` (the settings its tables are solved
+    with), or {} without a warm start (so other runs' descriptions, and fingerprints, stay as they were)."""
+    o = setup.baselines
+    used = {"dp": ("dp_weights_per_bin", "dp_tol"), "fine_dp": ("fine_dw", "fine_range")}.get(setup.q_init_from)
+    return {} if used is None else {"q_init_from": setup.q_init_from,
+                                    "warm_start_options": {k: getattr(o, k) for k in used}}
+
+
 def describe(setup: Setup) -> dict[str, Any]:
     """A JSON-ready summary of the resolved settings (for outputs and reports)."""
     s = setup.static
@@ -600,7 +634,7 @@ def describe(setup: Setup) -> dict[str, Any]:
         "train_disturbance": None if setup.train_disturbance is None else dict(
             setup.train_disturbance._asdict(), seed=setup.train_disturbance_seed), "stocking": setup.stocking,
         "agent": {k: _as_given(v) for k, v in setup.params.agent._asdict().items() if k not in LEARNER_LEAVES},
-        **_described_learner(setup),
+        **_described_learner(setup), **_described_warm_start(setup),
         "lam": _as_given(setup.params.env.lam), "step_days": _as_given(setup.params.env.step_days),
         "growth": {k: _as_given(v) for k, v in setup.params.env.growth._asdict().items()},
         "feed_levels": np.asarray(setup.params.env.feed_levels).round(6).tolist(),

@@ -50,8 +50,11 @@ class RunInfo(NamedTuple):
 def _evaluate_one(q, params: train.TrainParams, static: train.TrainStatic, rule: str, harvest: bool):
     """One run's table: the policy it deploys (:func:`policy.deployed`), its rollout and metrics."""
     cfg, grid = static.env, static.grid
-    q_initial = qlearning.initial_table(grid.n_states, cfg.n_actions, env.max_feed_actions(cfg),
-                                        params.agent.q_init, params.agent.q_init_max_feed)
+    if params.q0 is not None:  # a warm start (agent.q_init_from)
+        q_initial = params.q0[: grid.n_states]
+    else:
+        q_initial = qlearning.initial_table(grid.n_states, cfg.n_actions, env.max_feed_actions(cfg),
+                                            params.agent.q_init, params.agent.q_init_max_feed)
     actions = policy.deployed(q, q_initial, grid, rule)
     rollout = evaluate.policy_rollout(actions, params.env, cfg, grid, harvest)
     return actions, policy.tried(q, q_initial), rollout, metrics.summary(rollout.w, rollout.w_ref, rollout.ration)

@@ -228,6 +228,7 @@ class AgentConfig:
     t_eps: Number = setting(6000.0, above(0, " episodes"), grid=("agent", "t_eps"))
     q_init: Number = setting(0.0, grid=("agent", "q_init"))
     q_init_max_feed: Number = setting(0.0, grid=("agent", "q_init_max_feed"))
+    q_init_from: str = setting("none", names="warm_start")  # none (q_init), dp or fine_dp: suite.warm_tables
 
 
 @dataclass

@@ -81,7 +81,7 @@ def training_key(setup: config.Setup):
     """What jobs must share to train in one call: everything of the static settings but the grid,
     and the shapes of every parameter leaf."""
     shapes = tuple(np.shape(x) for x in jax.tree_util.tree_leaves(setup.params))
-    return setup.static._replace(grid=None), shapes
+    return setup.static._replace(grid=None), shapes, setup.q_init_from
 
 
 def train_together(jobs: list[Job], progress: bool = True):
@@ -89,12 +89,12 @@ def train_together(jobs: list[Job], progress: bool = True):
 
     Returns, per job, (params, points, FitResult of its runs), and the call's FitResult."""
     batches = [config.batch(job.setup) for job in jobs]
-    params = [p._replace(grid=discretise.as_params(job.setup.static.grid, len(k)))
+    n_states = max(job.setup.static.grid.n_states for job in jobs)
+    params = [p._replace(grid=discretise.as_params(job.setup.static.grid, len(k)), q0=_rows(p.q0, n_states))
               for job, (p, k, _) in zip(jobs, batches, strict=True)]
     joined = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *params)
     keys = jnp.concatenate([k for _, k, _ in batches])
     distinct, of_run = distinct_runs(joined, keys)
-    n_states = max(job.setup.static.grid.n_states for job in jobs)
     static = jobs[0].setup.static._replace(n_states=n_states)
     log.info(f"[aquajax] training {len(distinct)} distinct runs ({len(keys)} with the repeats) of {len(jobs)} jobs "
              f"in one call ({static.env.system}, {n_states} states x {static.env.n_actions} actions per table)")
@@ -109,6 +109,11 @@ def train_together(jobs: list[Job], progress: bool = True):
                                policy_changes=result.policy_changes[rows], env_steps=result.env_steps[rows])
         out.append((p._replace(grid=None), points, part))
     return out, result
+
+
+def _rows(q0: jax.Array | None, n_states: int) -> jax.Array | None:
+    """Warm-start tables (R, S, A) padded with zero rows to ``n_states`` (the batch's largest grid)."""
+    return None if q0 is None else jnp.pad(q0, ((0, 0), (0, n_states - q0.shape[1]), (0, 0)))
 
 
 def distinct_runs(params: train.TrainParams, keys: jax.Array) -> tuple[np.ndarray, np.ndarray]:

@@ -84,6 +84,7 @@ class TrainParams(NamedTuple):
     agent: AgentParams
     envs: env.EnvParams | None = None  # leaves (R, E, ...): each env's own (disturbed) system, or None
     grid: discretise.GridParams | None = None  # leaves (R,): each run's own grid, or None (static.grid)
+    q0: Array | None = None  # (R, S, A): each run's initial table (agent.q_init_from), or None (agent.q_init)
 
 
 class TrainState(NamedTuple):
@@ -372,8 +373,18 @@ def _episode(core: _Core, state: TrainState, params: TrainParams, series: env.En
     return new_state, EpisodeLog(policy_changes=logged, final_weight=jnp.mean(end.w, axis=0), env_steps=end.steps)
 
 
+def initial_tables(static: TrainStatic, params: TrainParams) -> Array:
+    """The tables (S, R, A) training starts from: ``params.q0`` where given (a warm start), else
+    ``agent.q_init`` everywhere plus ``agent.q_init_max_feed`` on the largest-feeding actions."""
+    if params.q0 is not None:
+        return jnp.moveaxis(params.q0, 0, 1)
+    a = params.agent
+    return table.init(table_states(static), static.env.n_actions, env.max_feed_actions(static.env), a.q_init,
+                      a.q_init_max_feed)
+
+
 def _init(core: _Core, keys: Array, params: TrainParams) -> TrainState:
-    learner_state = core.learner.init(params.agent, env.max_feed_actions(core.static.env))
+    learner_state = core.learner.init(initial_tables(core.static, params))
     n_runs = keys.shape[0]
     policy = (jnp.zeros((table_states(core.static), n_runs), jnp.int32) if core.memory == "incremental"
               else _remembered(core, learner_state, params))

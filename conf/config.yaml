@@ -33,6 +33,8 @@ agent:
   t_eps: 6000.0            # exploration decay, episodes (eq. 14, Table 6)
   q_init: 0.0              # initial value of every Q entry (Algorithm 1: 0)
   q_init_max_feed: 0.0     # added to the largest-feeding actions' initial value (authors' code: 1)
+  q_init_from: none        # none (q_init above), dp (the table DP's action values) or fine_dp (the fine DP's values
+                           # on the table): a warm start, then learnt with eps0 as set (0: no exploration); docs/baselines.md
 
 discretise:
   dw: 10.0                 # weight resolution, g (paper: 10)

@@ -21,7 +21,7 @@ def _agent(alpha=0.5, gamma=0.9):
 
 
 def _tables(learner, agent):
-    state = learner.init(agent, jnp.array([False, False, True]))
+    state = learner.init(jnp.zeros((S, R, A)))
     q = jnp.zeros((S, R, A)).at[1, :, 2].set(1.0).at[2, 0, 1].set(2.0)  # run 0: state 2 prefers action 1
     return state._replace(q=q, **({"greedy": jnp.argmax(q, -1).astype(jnp.int32)} if "greedy" in state._fields
                                   else {}))
@@ -156,7 +156,7 @@ def test_double_q_update_by_hand(n_envs):
     learner = learners.make("double_q", Shape(S, A, n_envs))
     assert learner.draws == 1 and learner.writes_once
     agent = _agent()
-    state = learner.init(agent, jnp.array([False, False, True]))
+    state = learner.init(jnp.zeros((S, R, A)))
     a = jnp.zeros((S, R, A)).at[1, :, 2].set(1.0).at[2].set(jnp.array([0.0, 2.0, 1.0]))
     b = jnp.zeros((S, R, A)).at[1, :, 2].set(0.6).at[2].set(jnp.array([3.0, 0.5, 0.0]))
     state = state._replace(q=(a + b) * 0.5, a=a, b=b)
@@ -185,7 +185,7 @@ def test_double_q_follows_a_plain_loop_over_random_transitions():
     rng = np.random.default_rng(0)
     learner = learners.make("double_q", Shape(S, A, 1))
     agent = _agent(alpha=0.3)
-    state, update = learner.init(agent, jnp.zeros(A, bool)), jax.jit(learner.update)
+    state, update = learner.init(jnp.zeros((S, R, A))), jax.jit(learner.update)
     tables = np.zeros((2, S, R, A))  # A and B
     s = rng.integers(0, S, (1, R))
     cursor = learner.start(state, jnp.asarray(s, jnp.int32))
@@ -212,7 +212,7 @@ def test_expected_sarsa_update_by_hand(n_envs):
     """The next state's value is p max + (1 - p) mean of its row, p the probability of acting greedily."""
     learner = learners.make("expected_sarsa", Shape(S, A, n_envs))
     agent = _agent()
-    state = learner.init(agent, jnp.array([False, False, True]))
+    state = learner.init(jnp.zeros((S, R, A)))
     q = jnp.zeros((S, R, A)).at[1, :, 2].set(1.0).at[2, 0].set(jnp.array([0.0, 2.0, 1.0]))
     state = state._replace(q=q.at[2, 1].set(jnp.array([3.0, 0.0, 0.0])))
     cursor = learner.start(state, jnp.full((n_envs, R), 1, jnp.int32))

@@ -235,6 +235,18 @@ def fine_rollout(solution: FineSolution, params: env.EnvParams, config: env.EnvC
     return rollout
 
 
+def fine_table(solution: FineSolution, params: env.EnvParams, config: env.EnvConfig, grid: Discretiser) -> Array:
+    """The fine DP's action values on the learner's table (S, A): for each state, at its weight
+    bin's centre on the first day of its time bin, the step's reward plus the fine value of the
+    weight it leads to (:func:`solve_fine`'s one-step look-ahead, undiscounted). A warm start for a
+    learner's table (``agent.q_init_from=fine_dp``)."""
+    w = grid.w_min + grid.dw * (jnp.arange(grid.n_wbins, dtype=jnp.float32) + 0.5)  # (W,)
+    t = jnp.minimum(jnp.arange(grid.n_tbins, dtype=jnp.int32) * grid.dt, config.horizon - 1)  # (Tb,)
+    w_next, r, _ = _all_actions(jnp.broadcast_to(w, (grid.n_tbins, grid.n_wbins)), t[:, None], params, config)
+    v_next = jax.vmap(lambda wn, day: jnp.interp(wn, solution.w_grid, solution.value[day + 1]))(w_next, t)
+    return (r + v_next).reshape(grid.n_states, config.n_actions)
+
+
 def greedy_agreement(q_learned: Array, q_dp: Array, visited: Array) -> Array:
     """Share of the ``visited`` states (any shape of flat indices) where two tables' greedy actions agree."""
     a = jnp.argmax(q_learned[visited], axis=-1)

@@ -30,6 +30,9 @@ LABELS = {"oracle": "oracle (open loop)", "mpc": "MPC", "dp": "DP (table)", "tab
           "inverse": "one-step inverse", "inverse_continuous": "one-step inverse (cont.)"}
 
 
+WARM_STARTS = ("none", "dp", "fine_dp")  # agent.q_init_from: the tables a learner may start from (warm_tables)
+
+
 class Options(NamedTuple):
     """Which baselines run and their settings (static, hashable; config ``baseline_options``)."""
 
@@ -221,6 +224,20 @@ def _inverse_continuous(o: Options, pb: Problem) -> Result:
 _RUNNERS = {"oracle": _oracle, "mpc": _mpc, "dp": _dp, "table_search": _table_search, "dp_fine": _dp_fine,
             "farm_table": _farm_table, "constant": _constant, "feedback": _feedback, "inverse": _inverse,
             "inverse_continuous": _inverse_continuous}
+
+
+def warm_tables(kind: str, options: Options, env_params: env.EnvParams, gamma: jax.Array, config: env.EnvConfig,
+                grid: Discretiser, episode_end: str = "fixed", max_steps: int | None = None) -> np.ndarray:
+    """A learner's initial tables (P, S, A) from a model-based solution of each point
+    (``agent.q_init_from``): ``dp``, the table DP's action values (discounted by ``gamma``, as the
+    learner's); ``fine_dp``, the fine DP's undiscounted values projected on the table
+    (:func:`aquajax.baselines.dp.fine_table`). Settings as the baselines' (``options``)."""
+    if kind == "dp":
+        problem = Problem(env_params, gamma, jnp.zeros_like(gamma), config, grid, episode_end, max_steps)
+        return _dp(options, problem).extra["q"]
+    w_grid = dp.fine_grid(env_params.w_ref, options.fine_dw, *options.fine_range)
+    q, _ = _per_point(lambda p: dp.fine_table(dp.solve_fine(p, config, w_grid), p, config, grid), env_params)
+    return q
 
 
 def run(

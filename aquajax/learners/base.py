@@ -8,7 +8,7 @@ own table, and E envs per run (leading axes (E, R)); hyperparameters are :class:
 with leaves (R,).
 
     learner = learners.make("q_learning", Shape(n_states=S, n_actions=A, n_envs=E))
-    state = learner.init(agent, max_feed)                    # tables, leaves (S, R, ...)
+    state = learner.init(q0)                                 # q0 (S, R, A) initial tables -> leaves (S, R, ...)
     cursor = learner.start(state, s0)                        # s0 (E, R): each env's first state
     a = learner.act(state, cursor, u, p_greedy)              # (E, R) actions from draws u (E, R)
     state, cursor, written = learner.update(state, cursor, transition, agent, learn)
@@ -106,7 +106,7 @@ class Written(NamedTuple):
 class Learner(NamedTuple):
     """A tabular learner: pure functions over a batch of runs (see the module docstring)."""
 
-    init: Callable[[AgentParams, Array], Any]  # (agent (R,), max_feed (A,) bool) -> state
+    init: Callable[[Array], Any]  # initial tables q0 (S, R, A) (aquajax.train.initial_tables) -> state
     start: Callable[[Any, Array], Any]  # (state, s0 (E, R)) -> cursor
     act: Callable[[Any, Any, Array, Array], Array]  # (state, cursor, u (E, R), p_greedy (R,)) -> a (E, R)
     update: Callable[..., tuple[Any, Any, Written | None]]  # (state, cursor, Transition, agent, learn)

@@ -51,8 +51,7 @@ def make(shape: Shape) -> Learner:
     """Double Q-learning for ``shape``."""
     n_actions, n_envs = shape.n_actions, shape.n_envs
 
-    def init(agent: AgentParams, max_feed: Array) -> Tables:
-        q0 = table.init(shape.n_states, n_actions, max_feed, agent.q_init, agent.q_init_max_feed)
+    def init(q0: Array) -> Tables:
         return Tables(q=q0, a=q0, b=q0)  # (q0 + q0) / 2 is q0
 
     def start(state: Tables, s0: Array) -> Cursor:

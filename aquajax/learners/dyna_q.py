@@ -62,8 +62,7 @@ def make(shape: Shape, planning_steps: int = 5) -> Learner:
         raise ValueError(f"learner.planning_steps={planning_steps!r} is out of range; allowed: a whole number >= 0")
     n_actions, n_envs = shape.n_actions, shape.n_envs
 
-    def init(agent: AgentParams, max_feed: Array) -> Model:
-        q = table.init(shape.n_states, n_actions, max_feed, agent.q_init, agent.q_init_max_feed)
+    def init(q: Array) -> Model:
         n_runs = q.shape[1]
         return Model(q=q, reward=jnp.zeros_like(q), next=jnp.full(q.shape, -1, jnp.int32), discount=jnp.zeros_like(q),
                      pairs=jnp.zeros((shape.n_states * n_actions, n_runs), jnp.int32),

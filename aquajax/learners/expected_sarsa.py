@@ -48,8 +48,8 @@ def make(shape: Shape) -> Learner:
     """Expected SARSA for ``shape``."""
     n_actions, n_envs = shape.n_actions, shape.n_envs
 
-    def init(agent: AgentParams, max_feed: Array) -> Tables:
-        return Tables(q=table.init(shape.n_states, n_actions, max_feed, agent.q_init, agent.q_init_max_feed))
+    def init(q0: Array) -> Tables:
+        return Tables(q=q0)
 
     def start(state: Tables, s0: Array) -> Cursor:
         return greedy_cursor(state.q, s0, n_actions, n_envs)

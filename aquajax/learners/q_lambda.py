@@ -63,8 +63,8 @@ def make(shape: Shape, traces: str = "replacing", trace_length: int = 32) -> Lea
         raise ValueError(f"learner.trace_length={trace_length!r} is out of range; allowed: a whole number >= 1")
     n_actions, n_envs, length = shape.n_actions, shape.n_envs, trace_length
 
-    def init(agent: AgentParams, max_feed: Array) -> Tables:
-        return Tables(q=table.init(shape.n_states, n_actions, max_feed, agent.q_init, agent.q_init_max_feed))
+    def init(q0: Array) -> Tables:
+        return Tables(q=q0)
 
     def start(state: Tables, s0: Array) -> Cursor:
         q = state.q.reshape(-1)

@@ -52,16 +52,11 @@ def make(shape: Shape) -> Learner:
     return _sequential(shape) if shape.n_envs == 1 else _averaged(shape)
 
 
-def _init_tables(shape: Shape, agent: AgentParams, max_feed: Array) -> Array:
-    return table.init(shape.n_states, shape.n_actions, max_feed, agent.q_init, agent.q_init_max_feed)
-
-
 def _sequential(shape: Shape) -> Learner:
     n_actions, read_back = shape.n_actions, kernels.read_back(shape.n_actions)
 
-    def init(agent: AgentParams, max_feed: Array) -> Sequential:
-        q = _init_tables(shape, agent, max_feed)
-        return Sequential(q=q, greedy=table.greedy(q))
+    def init(q0: Array) -> Sequential:
+        return Sequential(q=q0, greedy=table.greedy(q0))
 
     def start(state: Sequential, s0: Array) -> Cursor:
         return Cursor(greedy=table.gather(state.greedy.reshape(-1), s0), scratch=jnp.zeros((0,), jnp.float32))
@@ -89,8 +84,8 @@ def _sequential(shape: Shape) -> Learner:
 def _averaged(shape: Shape) -> Learner:
     n_actions = shape.n_actions
 
-    def init(agent: AgentParams, max_feed: Array) -> Averaged:
-        return Averaged(q=_init_tables(shape, agent, max_feed))
+    def init(q0: Array) -> Averaged:
+        return Averaged(q=q0)
 
     def start(state: Averaged, s0: Array) -> Cursor:
         q = state.q.reshape(-1)
