@@ -483,10 +483,11 @@ def _check_points(setup: Setup, cfg: Mapping, g: growth.GrowthParams) -> None:
         log.warning(f"{problem}; accepted (system.allow_out_of_range=true)")
 
 
-def _check_warm_start(setup: Setup) -> None:
-    """A warm start holds a model-based value in every entry, so its table deploys its argmax."""
+def check_warm_start(setup: Setup, key: str = "evaluate.unvisited") -> None:
+    """A warm start holds a model-based value in every entry, so its table deploys its argmax
+    (``key``: the rule's key as the user typed it)."""
     if setup.q_init_from != "none" and setup.unvisited != "argmax":
-        raise ValueError(f"evaluate.unvisited={setup.unvisited} needs agent.q_init_from=none; allowed with "
+        raise ValueError(f"{key}={setup.unvisited} needs agent.q_init_from=none; allowed with "
                          f"agent.q_init_from={setup.q_init_from}: argmax (every entry of a warm-started table "
                          "holds a model-based value)")
 
@@ -515,7 +516,7 @@ def resolve(cfg: Any) -> Setup:
         train_disturbance_seed=t["disturbance_seed"], learner=cfg["learner"]["name"],
         q_init_from=cfg["agent"]["q_init_from"],
     )
-    _check_warm_start(setup)
+    check_warm_start(setup)
     _check_points(setup, cfg, g)
     return setup
 

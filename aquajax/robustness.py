@@ -243,6 +243,7 @@ def run(run_dir: Path, scenario_name: str, overrides: dict, cages: int, seed: in
         raise ValueError(f"unvisited={unvisited!r} is unknown; allowed: {list(policy.RULES)}")
     setup, q = load_run(run_dir)
     setup = setup if unvisited is None else setup._replace(unvisited=unvisited)
+    config.check_warm_start(setup, "unvisited")  # a warm-started table deploys its argmax
     if mpc_cages == 0:
         setup = setup._replace(baselines=setup.baselines._replace(
             names=tuple(n for n in setup.baselines.names if n != "mpc")))

@@ -8,7 +8,8 @@ and prints one markdown table: MAPE mean +- std, median and worst seed, total fe
 training wall time (compilation included), and the gap to the best table (``table_search``):
 the learner's mean MAPE over the best table's. The yardsticks (oracle, table search, table DP,
 inverse, feedback) are solved once per task and printed below it. Extra overrides (e.g.
-``train.episodes=5000``) apply to every run.
+``train.episodes=5000``) apply to every run; a learner given as ``NAME:KEY=VALUE,KEY=VALUE`` adds
+its own (e.g. ``q_learning:agent.q_init_from=dp,agent.eps0=0.05``, a warm start).
 """
 
 from __future__ import annotations
@@ -38,6 +39,9 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
+    from aquajax import devices
+
+    devices.use_all_cores()  # one host device per core, as aquajax-train trains (before JAX starts)
     from aquajax import learners
     from aquajax.baselines import suite
 
@@ -50,10 +54,11 @@ def main() -> None:
         print(f"\n### {task}: {' '.join(TASKS[task]) or 'the default run'} ({args.seeds} seeds)\n")
         print("| learner | MAPE % mean +- std | median | worst seed | feed g | episodes | train s | x best table |")
         print("|---|---|---|---|---|---|---|---|")
-        for name in names:
-            result, info, _ = _run(base + [f"learner={name}", "baselines=[]"])
+        for entry in names:
+            name, _, own = entry.partition(":")
+            result, info, _ = _run(base + [f"learner={name}", "baselines=[]", *filter(None, own.split(","))])
             m = result.metrics
-            print(f"| {name} | {np.mean(m['mape']):.2f} +- {np.std(m['mape']):.2f} | {np.median(m['mape']):.2f} | "
+            print(f"| {entry} | {np.mean(m['mape']):.2f} +- {np.std(m['mape']):.2f} | {np.median(m['mape']):.2f} | "
                   f"{np.max(m['mape']):.2f} | {np.mean(m['total_food']):.1f} | {np.mean(result.episodes):.0f} | "
                   f"{info.seconds:.0f} | {np.mean(m['mape']) / best:.2f} |", flush=True)
         print("\n| yardstick | MAPE % | feed g |\n|---|---|---|")

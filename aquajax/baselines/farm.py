@@ -109,17 +109,19 @@ def constant_level(params: env.EnvParams, config: env.EnvConfig, temperature: Ar
                    iterations: int = 40) -> Array:
     """The constant feeding level whose final weight is the reference's (bisection; the final
     weight rises with f)."""
-    target = params.w_ref[config.horizon]
+    final = lambda f: constant_rollout(params, config, f, temperature).w[-1]  # noqa: E731
+    return bisect(final, params.w_ref[config.horizon], params.feed_levels[0], params.feed_levels[-1], iterations)
 
-    def final(f):
-        return constant_rollout(params, config, f, temperature).w[-1]
+
+def bisect(rising, target: Array, lo: Array, hi: Array, steps: int) -> Array:
+    """The feeding level in [lo, hi] where ``rising(f)`` (a weight that rises with f) meets ``target``:
+    ``steps`` halvings of the bracket, its midpoint (a bound's neighbourhood if none meets it)."""
 
     def halve(_, bounds):
         lo, hi = bounds
         mid = 0.5 * (lo + hi)
-        short = final(mid) < target
+        short = rising(mid) < target
         return jnp.where(short, mid, lo), jnp.where(short, hi, mid)
 
-    lo, hi = params.feed_levels[0], params.feed_levels[-1]
-    lo, hi = jax.lax.fori_loop(0, iterations, halve, (lo, hi))
+    lo, hi = jax.lax.fori_loop(0, steps, halve, (lo, hi))
     return 0.5 * (lo + hi)

@@ -30,6 +30,7 @@ import jax
 import jax.numpy as jnp
 
 from aquajax import env, evaluate
+from aquajax.baselines import farm
 from aquajax.evaluate import Rollout
 
 Array = jax.Array
@@ -57,19 +58,11 @@ def continuous_level(state: env.EnvState, T: Array, params: env.EnvParams, confi
     """The feeding level in the grid's range whose one-step prediction by ``params`` from ``state``
     at temperature ``T`` (degC) is the reference's next weight (bisection; the nearest bound if none
     is; the lowest level if feed changes nothing)."""
-    target = _next_reference(state.t, params)
     predicted = lambda f: env.apply_controls(state, f, T, params, config)[1].w  # noqa: E731
-
-    def halve(_, bounds):
-        lo, hi = bounds
-        mid = 0.5 * (lo + hi)
-        short = predicted(mid) < target
-        return jnp.where(short, mid, lo), jnp.where(short, hi, mid)
-
     f_lo, f_hi = params.feed_levels[0], params.feed_levels[-1]
-    lo, hi = jax.lax.fori_loop(0, BISECTION_STEPS, halve, (f_lo, f_hi))
+    level = farm.bisect(predicted, _next_reference(state.t, params), f_lo, f_hi, BISECTION_STEPS)
     feed_helps = predicted(f_hi) > predicted(f_lo)  # else (no growth, e.g. DO below DOmin) every f ties
-    return jnp.where(feed_helps, jnp.clip(0.5 * (lo + hi), f_lo, f_hi), f_lo)
+    return jnp.where(feed_helps, jnp.clip(level, f_lo, f_hi), f_lo)
 
 
 def rollout(params: env.EnvParams, config: env.EnvConfig, plant: env.EnvParams | None = None) -> Rollout:
