@@ -147,11 +147,11 @@ def baseline_summary(result: PointResult) -> dict:
 
 
 def write_baselines(path: Path, result: PointResult) -> dict:
-    """baselines.json: each baseline's metrics beside Q-learning's mean over seeds."""
+    """baselines.json: each baseline's metrics beside the learner's mean over seeds (``learner_mean``)."""
     summary = baseline_summary(result)
     q = {m: _stats(m, result.metrics[m])["mean"] for m in METRICS}
     q["objective"] = float(np.mean(result.objective))
-    payload = {"baselines": summary, "q_learning_mean": q, "point": result.point}
+    payload = {"baselines": summary, "learner_mean": q, "point": result.point}
     if result.dp_agreement is not None:
         payload["dp_agreement_mean"] = float(np.mean(result.dp_agreement))
     Path(path).write_text(json.dumps(payload, indent=2) + "\n")

@@ -30,8 +30,8 @@ def c_binary(tmp_path_factory):
 @pytest.mark.parametrize(
     "overrides",
     [
-        ["train.episodes=30", "train.stop_patience=0"],  # cage, the default (tuned) MDP
-        ["system=tank", "train.episodes=30", "train.stop_patience=0"],
+        ["learner=q_learning", "train.episodes=30", "train.stop_patience=0"],  # cage, the tuned MDP
+        ["learner=q_learning", "system=tank", "train.episodes=30", "train.stop_patience=0"],
         ["mdp=authors_code", "train.episodes=30"],  # last_bins, 7-day steps, previous-day error, max-feed init
         ["mdp=literal", *SHORT, "train.episodes=400", "agent.t_eps=20"],  # the default stopping rule (patience 1)
         ["mdp=literal", "system=tank", *SHORT, "train.episodes=60", "reward=l1", "system.substeps=2"],
@@ -61,6 +61,8 @@ def test_fast_loop_rejects_what_it_does_not_cover():
         fastloop.run(static, params)
     with pytest.raises(ValueError, match="n_envs=1"):
         fastloop.run(static._replace(n_envs=2, stop_on="table"), params)
+    with pytest.raises(ValueError, match="learner=q_lambda"):
+        fastloop.run(static._replace(stop_on="table", learner="q_lambda"), params)
 
 
 def test_splitmix_stream():
@@ -76,8 +78,8 @@ def test_splitmix_stream():
 @pytest.mark.parametrize(
     "overrides",
     [
-        ["train.episodes=50", "train.stop_patience=0"],
-        ["system=tank", "train.episodes=20", "train.stop_patience=0"],
+        ["learner=q_learning", "train.episodes=50", "train.stop_patience=0"],
+        ["learner=q_learning", "system=tank", "train.episodes=20", "train.stop_patience=0"],
         ["mdp=authors_code", "train.episodes=20"],
         ["mdp=literal", *SHORT, "train.episodes=400", "agent.t_eps=20"],
     ],

@@ -184,7 +184,8 @@ def _check_every_output(out, console, first="oracle"):
     assert tables["q"].shape[0] == 2
     assert tables["policy_changes"].shape == (2, 20)
     assert "outputs in" in console
-    assert suite.LABELS[first] in console and "Q-learning (2 seeds)" in console
+    learner = cli.LEARNER_LABELS[config.compose([]).learner.name]  # the default learner's console name
+    assert suite.LABELS[first] in console and f"{learner} (2 seeds)" in console
     assert "[aquajax] MAPE " in console and ".:" not in console  # one run: no directory label
     assert "Table 4" not in console  # a run on the user's own curve is set beside no paper row
     header = (out / "baselines_schedule.csv").read_text().splitlines()[0].split(",")
@@ -200,7 +201,7 @@ def _check_baselines_json(out):
     for name, row in payload["baselines"].items():
         assert set(row) == fields, name
         assert all(np.isfinite(v) for v in row.values()), name
-    assert set(payload["q_learning_mean"]) == fields - {"seconds"}
+    assert set(payload["learner_mean"]) == fields - {"seconds"}
     assert 0 <= payload["dp_agreement_mean"] <= 1
     oracle = payload["baselines"]["oracle"]["objective"]
     assert all(row["objective"] <= oracle + 1e-4 * abs(oracle) for row in payload["baselines"].values())

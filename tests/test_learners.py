@@ -389,7 +389,7 @@ def test_learner_settings_reach_the_trainer_and_the_outputs():
     assert "trace_decay" not in described["agent"]
     dyna = config.resolve(config.compose(["learner=dyna_q", "learner.planning_steps=10"]))
     assert dyna.static.learner_options == (("planning_steps", 10),) and train.make_learner(dyna.static).draws == 10
-    plain = config.resolve(config.compose([]))
+    plain = config.resolve(config.compose(["learner=q_learning"]))
     assert plain.static.learner_options == () and "learner_settings" not in config.describe(plain)
     assert float(plain.params.agent.trace_decay) == 0.0
 
@@ -404,7 +404,7 @@ def test_a_grid_sweeps_lambda_in_one_call():
     assert points == [{"learner.trace_decay": 0.0}, {"learner.trace_decay": 0.9}]
     with pytest.raises(ValueError, match=r"^grid.learner.trace_decay is not a setting of learner=q_learning; its "
                                          r"settings: \[\]$"):
-        config.resolve(config.compose(["+grid={learner.trace_decay: [0, 0.9]}"]))
+        config.resolve(config.compose(["learner=q_learning", "+grid={learner.trace_decay: [0, 0.9]}"]))
 
 
 def test_bad_learner_settings_fail_in_one_line(caplog):

@@ -200,8 +200,8 @@ def test_relative_reference_path_with_job_chdir(tmp_path):
         (["learner=sarsa"], "learner='sarsa' is unknown; allowed: ['double_q', 'dyna_q', 'expected_sarsa', "
                             "'q_lambda', 'q_learning'] (conf/learner/)"),
         (["learner=q_lambda", "learner.trace_decay=1.5"], "learner.trace_decay=1.5 is out of range; allowed: [0, 1]"),
-        (["learner.planning_steps=3"], "learner.planning_steps=3 is not a setting of learner=q_learning; its "
-                                       "settings: []"),
+        (["learner=q_learning", "learner.planning_steps=3"],
+         "learner.planning_steps=3 is not a setting of learner=q_learning; its settings: []"),
         (["mdp=tunned"], "mdp='tunned' is unknown; allowed: ['authors_code', 'literal', 'tracking', 'tuned'] "
                          "(conf/mdp/)"),
         (["+grid={train.stop_patience: [10, 2.5]}"], "grid.train.stop_patience=2.5 must be a whole number"),
