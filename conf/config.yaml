@@ -9,7 +9,7 @@ defaults:
   - growth: thailand
   - reward: l2
   - disturbance: none
-  - learner: q_learning    # the tabular learner (conf/learner/<name>.yaml, aquajax/learners/<name>.py)
+  - learner: q_learning    # the tabular learner (conf/learner/<name>.yaml, aquajax/learners/<name>.py); mdp=tuned: q_lambda
   - mdp: tuned             # tuned | tracking | literal | authors_code: see docs/configuration.md
 
 experiment: null           # name of the experiment (set by conf/experiment/*.yaml)
@@ -23,9 +23,9 @@ reference:
   first_day: 1             # built-in curve: first and last culture day (paper: 1..336)
   last_day: 336
 
-# The learner is a config group: learner=q_learning (the default, the paper's Algorithm 1) picks
-# conf/learner/q_learning.yaml, whose learner.name is a learner of aquajax/learners/. Its
-# hyperparameters are these:
+# The learner is a config group: learner=q_learning (the paper's Algorithm 1) picks
+# conf/learner/q_learning.yaml, whose learner.name is a learner of aquajax/learners/; the default
+# mdp=tuned picks q_lambda (conf/mdp/tuned.yaml). Their hyperparameters are these:
 agent:
   alpha: 0.1               # learning rate (Table 1)
   gamma: 0.8               # discount factor (Table 1)

@@ -6,8 +6,9 @@ interface), chosen by its module name with the config group ``learner=``
 (``conf/learner/<name>.yaml``, which sets those keys). Adding a learner is one module and one
 config file: the package's modules are the registry.
 
-- ``q_learning``: Watkins's one-step Q-learning, the paper's Algorithm 1 (the default);
-- ``q_lambda``: Watkins's Q(lambda), eligibility traces cut after an exploratory action;
+- ``q_learning``: Watkins's one-step Q-learning, the paper's Algorithm 1 (the paper presets');
+- ``q_lambda``: Watkins's Q(lambda), eligibility traces cut after an exploratory action (the
+  default: ``mdp=tuned`` picks it);
 - ``double_q``: double Q-learning, two tables, each updated with the other's value;
 - ``expected_sarsa``: the target's next value is its expectation under the episode's
   epsilon-greedy policy;

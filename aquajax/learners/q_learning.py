@@ -1,4 +1,4 @@
-"""Watkins's Q-learning (paper eq. 12, Algorithm 1), the trainer's default learner.
+"""Watkins's Q-learning (paper eq. 12, Algorithm 1), the paper presets' learner.
 
     Q(s, a) <- Q(s, a) + alpha [r + discount * max_a' Q(s', a') - Q(s, a)]
 
