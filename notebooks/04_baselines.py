@@ -12,7 +12,7 @@
 # ---
 
 # %% [markdown]
-# # Q-learning beside the baselines
+# # The learner beside the baselines
 #
 # Trains the default cage experiment (`make run`) and the tank experiment of Fig. 6, then
 # draws every seed's greedy policy beside the baselines computed on the same reference,
@@ -29,7 +29,7 @@ import os
 import matplotlib.pyplot as plt
 import numpy as np
 
-from aquajax import config, pipeline
+from aquajax import cli, config, pipeline
 from aquajax.baselines import suite
 
 episodes = os.environ.get("AQUAJAX_NB_EPISODES")
@@ -55,14 +55,15 @@ def draw(setup, result, title):
     for k, (name, b) in enumerate(result.baselines.items()):
         ax.plot(days, b.rollout.w, color=f"C{k + 1}", lw=1.2, label=suite.LABELS[name])
     ax.set_ylim(0, 1.15 * float(result.rollout.w_ref[0].max()))
-    ax.set(xlabel="day", ylabel="weight (g)", title=f"{title}: Q-learning seeds (thin) and baselines")
+    learner = cli.LEARNER_LABELS.get(setup.learner, setup.learner)
+    ax.set(xlabel="day", ylabel="weight (g)", title=f"{title}: {learner} seeds (thin) and baselines")
     ax.legend(fontsize=7)
-    names = ["Q-learning"] + [suite.LABELS[n] for n in result.baselines]
+    names = [learner] + [suite.LABELS[n] for n in result.baselines]
     values = [float(np.mean(result.metrics["mape"]))] + [b.metrics["mape"] for b in result.baselines.values()]
     bars.barh(names, values, color=["C0"] + [f"C{k + 1}" for k in range(len(result.baselines))])
     bars.errorbar(values[0], 0, xerr=float(np.std(result.metrics["mape"])), color="k", capsize=3)
     bars.set_xscale("log")
-    bars.set(xlabel="MAPE % (log scale; Q-learning: mean +- std over seeds)")
+    bars.set(xlabel=f"MAPE % (log scale; {learner}: mean +- std over seeds)")
     fig.tight_layout()
     plt.show()
 
