@@ -90,7 +90,7 @@ def train_together(jobs: list[Job], progress: bool = True):
     Returns, per job, (params, points, FitResult of its runs), and the call's FitResult."""
     batches = [config.batch(job.setup) for job in jobs]
     n_states = max(job.setup.static.grid.n_states for job in jobs)
-    params = [p._replace(grid=discretise.as_params(job.setup.static.grid, len(k)), q0=_rows(p.q0, n_states))
+    params = [p._replace(grid=discretise.as_params(job.setup.static.grid, len(k)), q0=_padded_tables(p.q0, n_states))
               for job, (p, k, _) in zip(jobs, batches, strict=True)]
     joined = jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *params)
     keys = jnp.concatenate([k for _, k, _ in batches])
@@ -111,7 +111,7 @@ def train_together(jobs: list[Job], progress: bool = True):
     return out, result
 
 
-def _rows(q0: jax.Array | None, n_states: int) -> jax.Array | None:
+def _padded_tables(q0: jax.Array | None, n_states: int) -> jax.Array | None:
     """Warm-start tables (R, S, A) padded with zero rows to ``n_states`` (the batch's largest grid)."""
     return None if q0 is None else jnp.pad(q0, ((0, 0), (0, n_states - q0.shape[1]), (0, 0)))
 

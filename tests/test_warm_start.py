@@ -84,3 +84,14 @@ def test_a_warm_start_is_part_of_a_runs_fingerprint():
     assert "q_init_from" not in config.describe(plain)
     assert config.describe(warm)["warm_start_options"] == {"dp_weights_per_bin": 16, "dp_tol": 1e-6}
     assert config.fingerprint(plain) != config.fingerprint(warm)
+
+
+def test_a_study_pads_warm_tables_to_its_largest_grid():
+    from aquajax import study
+
+    q0 = jnp.arange(24.0).reshape(2, 3, 4)
+    padded = study._padded_tables(q0, 5)
+    assert padded.shape == (2, 5, 4)
+    np.testing.assert_array_equal(padded[:, :3], q0)
+    np.testing.assert_array_equal(padded[:, 3:], 0)
+    assert study._padded_tables(None, 5) is None
