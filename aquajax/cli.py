@@ -25,13 +25,12 @@ import sys
 from pathlib import Path
 
 import hydra
-import matplotlib
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from aquajax import checkpoint, config, devices, io, pipeline, plots, provenance, report, runner
+from aquajax import checkpoint, config, devices, io, pipeline, provenance, report, runner
 from aquajax.baselines import suite
 
 log = logging.getLogger("aquajax")
@@ -59,6 +58,7 @@ def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: 
             io.write_baselines(where / "baselines.json", result)
             io.write_baseline_schedule(where / "baselines_schedule.csv", result, setup.reference)
         if figures:
+            plots = _plots()
             days = setup.reference.day
             plots.save(plots.growth_figure(result, days, seed), where / "growth.png")
             plots.save(plots.policy_figure(result), where / "policy_improvement.png")
@@ -104,11 +104,11 @@ def train_from_config(cfg: DictConfig, outdir: Path, stop: _StopRequest | None =
     if _prepare(outdir, setup, bool(cfg.get("resume", False)), bool(cfg.get("overwrite", False))) == "complete":
         log.info(f"[aquajax] {outdir} already holds the complete results of this configuration; nothing to do")
         return []
-    # Trained in this process (runner.fit), so that a kill leaves one checkpoint.npz and nothing running;
-    # the pinned-process path (runner.fit_in_processes) is aquajax-study's and aquajax-bench's.
+    # Trained in pinned processes, one per core (runner.process_count), which die with this one.
     results, info = pipeline.run(setup, progress=bool(cfg.output.progress), checkpoint=outdir / checkpoint.FILENAME,
                                  should_stop=stop.requested if stop else None,
-                                 after_training=stop.training_done if stop else None)
+                                 after_training=stop.training_done if stop else None,
+                                 processes=runner.process_count(len(config.grid_points(setup)) * setup.seeds))
     extra = {"provenance": provenance.collect(), "config": OmegaConf.to_container(cfg, resolve=True)}
     index = write_outputs(setup, results, info, outdir, figures=bool(cfg.output.figures), extra=extra)
     for line in summary_lines(index, setup.seeds):
@@ -238,8 +238,18 @@ def comparison_table(result: pipeline.PointResult, learner: str = "q_learning") 
     return "\n".join(lines)
 
 
-def _app(cfg: DictConfig) -> None:
+def _plots():
+    """:mod:`aquajax.plots`, imported when a run draws its figures: matplotlib takes about 0.8 s to
+    import, and every pinned training process imports this module."""
+    import matplotlib
+
     matplotlib.use("Agg")  # files only, whatever the session's display
+    from aquajax import plots
+
+    return plots
+
+
+def _app(cfg: DictConfig) -> None:
     logging.getLogger("jax._src.xla_bridge").setLevel(logging.WARNING)  # no "no TPU" notice
     outdir = Path(HydraConfig.get().runtime.output_dir)
     stop = _StopRequest()

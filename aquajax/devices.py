@@ -46,8 +46,10 @@ def use_compilation_cache() -> Path | None:
 
     The directory is ``$AQUAJAX_COMPILATION_CACHE`` (``off``: no cache), else
     ``$JAX_COMPILATION_CACHE_DIR`` if set, else ``~/.cache/aquajax/jax``. Programs that compile
-    in under a second are not kept (JAX's default). A cached program is the one a compilation
-    would give, so results do not change.
+    in any time are kept (JAX's default keeps those over a second only): a command makes a few
+    dozen small ones (its eager operations, the first chunk's set-up), about 50 ms each to compile
+    and a few to load. A cached program is the one a compilation would give, so results do not
+    change.
     """
     import jax
 
@@ -55,4 +57,5 @@ def use_compilation_cache() -> Path | None:
     if value == "off":
         return None
     jax.config.update("jax_compilation_cache_dir", value)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     return Path(value)

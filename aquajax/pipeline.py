@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
@@ -77,22 +78,24 @@ def run(
     ``checkpoint``, ``should_stop`` and ``processes`` are passed to :func:`runner.fit` (resume
     from and write a checkpoint; stop between chunks on request; train in that many pinned
     processes); ``after_training`` is called once training is over, before evaluation and the
-    baselines. Training in this process, the progress reports the median greedy MAPE over the
-    runs after every chunk as its learning signal.
+    baselines. The progress reports the median greedy MAPE over the runs (in pinned processes,
+    over the first process's share) after every chunk as its learning signal.
     """
     params, keys, points = config.batch(setup)
     static = setup.static
-
-    def probe(state):
-        mape = evaluate_tables(setup, params, train.tables(state))[3]["mape"]
-        return f"greedy MAPE {float(np.median(np.asarray(mape))):.2f} % (median)"
-
     result = runner.fit(static, params, keys, progress=progress, checkpoint=checkpoint,
                         fingerprint=config.fingerprint(setup), should_stop=should_stop,
-                        probe=probe if progress else None, processes=processes)
+                        probe=functools.partial(greedy_signal, setup) if progress else None,
+                        processes=processes)
     if after_training is not None:
         after_training()
     return results(setup, params, points, result)
+
+
+def greedy_signal(setup: config.Setup, state: train.TrainState, params: train.TrainParams) -> str:
+    """The progress's learning signal: the median over the runs of their greedy tables' MAPE."""
+    mape = evaluate_tables(setup, params, train.tables(state))[3]["mape"]
+    return f"greedy MAPE {float(np.median(np.asarray(mape))):.2f} % (median)"
 
 
 def evaluate_tables(setup: config.Setup, params: train.TrainParams, q: jax.Array):

@@ -9,10 +9,11 @@ stopped runs) and their placement. :func:`fit` trains a batch in jitted chunks o
 - **Devices**: the batch is cut into parts of at most :data:`PART_RUNS` runs over the local
   devices (on a CPU the command lines make one per core, :mod:`aquajax.devices`), their chunks
   dispatched asynchronously so that the devices work at once.
-- **Pinned processes** (``processes`` > 1, aquajax-study's and aquajax-bench's default on a multi-core CPU: see
-  :func:`process_count`): the runs are shared over that many processes of a
-  ``concurrent.futures.ProcessPoolExecutor``, each pinned to one core before JAX starts (one
-  device), each training its share with :func:`fit`, and joined. On a CPU, XLA runs the
+- **Pinned processes** (``processes`` > 1, the default of aquajax-train, aquajax-study and
+  aquajax-bench on a multi-core CPU: see :func:`process_count`): the runs are shared over that
+  many processes of a ``concurrent.futures.ProcessPoolExecutor``, each pinned to one core before
+  JAX starts (one device), each training its share with :func:`fit` and checkpointing it to a
+  file of its own, and joined. They log through this process and die with it (Linux). On a CPU, XLA runs the
   trainer's step (a few dozen kernels of a few microseconds each) much faster in a process that
   sees one core than in one that sees several (measured on this 2-core machine, 105 tank runs
   of the paper's grid: one pinned process 5.2e6-5.4e6 env-steps/s, two side by side 5.4e6 each,
@@ -65,37 +66,53 @@ def split_runs(tree, devices: list) -> list:
     def part(i):
         def cut(x, axis):
             size = x.shape[axis] // n
-            return jax.device_put(jax.lax.slice_in_dim(x, i * size, (i + 1) * size, axis=axis), devices[i])
+            return jax.device_put(_host(x)[(slice(None),) * axis + (slice(i * size, (i + 1) * size),)], devices[i])
         return _map_runs(cut, tree)
 
     return [part(i) for i in range(n)]
 
 
+# The run-axis helpers below copy on the host with numpy: the same values bit for bit, and no
+# eager XLA operation to compile for each leaf's shape (about 70 compilations, 4 s, per fit).
+def _host(x) -> np.ndarray:
+    return np.asarray(x)
+
+
 def join_runs(trees: list):
     """The slices of :func:`split_runs` (or any states of the same structure) back in one, on the host."""
-    return _map_runs(lambda *xs: jnp.concatenate([np.asarray(x) for x in xs[:-1]], axis=xs[-1]), *trees)
+    return _map_runs(lambda *xs: np.concatenate([_host(x) for x in xs[:-1]], axis=xs[-1]), *trees)
 
 
 def pad_runs(tree, n: int):
-    """The first ``n`` runs of every leaf, or, for ``n`` above R, the last run repeated up to ``n``."""
+    """The first ``n`` runs of every leaf, or, for ``n`` above R, the last run repeated up to ``n``
+    (on the host)."""
     def fit_to(x, axis):
+        x = _host(x)
         have = x.shape[axis]
         if n <= have:
-            return jax.lax.slice_in_dim(x, 0, n, axis=axis)
-        extra = jnp.repeat(jax.lax.slice_in_dim(x, have - 1, have, axis=axis), n - have, axis=axis)
-        return jnp.concatenate([x, extra], axis=axis)
+            return x[(slice(None),) * axis + (slice(0, n),)]
+        extra = np.repeat(x[(slice(None),) * axis + (slice(have - 1, have),)], n - have, axis=axis)
+        return np.concatenate([x, extra], axis=axis)
 
     return _map_runs(fit_to, tree)
 
 
 def select_runs(tree, rows):
-    """Runs ``rows`` (a slice or an index array) of a batch's state (or run-leading pytree)."""
-    return _map_runs(lambda x, axis: x[(slice(None),) * axis + (rows,)], tree)
+    """Runs ``rows`` (a slice or an index array) of a batch's state (or run-leading pytree), on the host."""
+    rows = rows if isinstance(rows, slice) else _host(rows)
+    return _map_runs(lambda x, axis: _host(x)[(slice(None),) * axis + (rows,)], tree)
 
 
 def place_runs(whole, rows, part):
-    """``whole`` with its runs ``rows`` replaced by those of ``part`` (same structure)."""
-    return _map_runs(lambda x, y, axis: x.at[(slice(None),) * axis + (rows,)].set(y), whole, part)
+    """``whole`` with its runs ``rows`` replaced by those of ``part`` (same structure), on the host."""
+    rows = rows if isinstance(rows, slice) else _host(rows)
+
+    def put(x, y, axis):
+        out = np.array(x)
+        out[(slice(None),) * axis + (rows,)] = _host(y)
+        return out
+
+    return _map_runs(put, whole, part)
 
 
 class FitResult(NamedTuple):
@@ -181,7 +198,7 @@ def fit(
     checkpoint: Path | None = None,
     fingerprint: str = "",
     should_stop: Callable[[], bool] | None = None,
-    probe: Callable[[TrainState], str] | None = None,
+    probe: Callable[[TrainState, TrainParams], str] | None = None,
     devices=None,
     compact_from: int = 16,
     processes: int = 1,
@@ -189,8 +206,8 @@ def fit(
     """Train a batch of R runs (``params`` leaves and ``keys`` (R,) lead with the run axis) in jitted
     chunks until every run has met its stopping rule or spent its episodes.
 
-    - ``progress``: episodes done, runs stopped, episodes/s, ETA and ``probe(state)``'s learning
-      signal (a bar on a terminal, log lines otherwise).
+    - ``progress``: episodes done, runs stopped, episodes/s, ETA and ``probe(state, params)``'s
+      learning signal (a bar on a terminal, log lines otherwise).
     - ``checkpoint``: the whole state is written there after every chunk (:mod:`aquajax.checkpoint`)
       and resumed from it if it exists (it must carry ``fingerprint`` and this batch's shapes).
     - ``should_stop``: polled after every chunk; True checkpoints and raises :class:`Interrupted`.
@@ -198,11 +215,13 @@ def fit(
     - ``compact_from``: once at most half the runs of a working batch of at least this many still
       learn, the stopped ones leave it (0: never); results are the same.
     - ``processes`` > 1: the runs shared over pinned processes (:func:`fit_in_processes`;
-      ``probe`` and ``devices`` are then not used).
+      ``devices`` is then not used, ``probe`` must pickle). A checkpoint left by another number of
+      processes decides it instead (:func:`checkpoint_processes`).
     """
+    processes = checkpoint_processes(checkpoint, processes)
     if processes > 1:
         return fit_in_processes(static, params, keys, processes, progress, checkpoint, fingerprint, should_stop,
-                                compact_from)
+                                compact_from, probe)
     n_runs = keys.shape[0]
     _check_batch(static, n_runs, compact_from)
     devices = list(jax.local_devices() if devices is None else devices)
@@ -240,7 +259,7 @@ class _Keep(NamedTuple):
 
     checkpoint: Path | None
     fingerprint: str
-    probe: Callable[[TrainState], str] | None
+    probe: Callable[[TrainState, TrainParams], str] | None
     compact_from: int
     devices: list
 
@@ -260,7 +279,7 @@ def _after_chunk(state: TrainState, params: TrainParams, batch: _Working, learni
                   {"fingerprint": keep.fingerprint})
     done = max(int(np.asarray(state.episode).max()), int(batch.field("episode").max()))
     n_runs = len(state.episode)
-    bar.update(done, n_runs - int(learning.sum()), n_runs, (lambda: keep.probe(state)) if keep.probe else str)
+    bar.update(done, n_runs - int(learning.sum()), n_runs, (lambda: keep.probe(state, params)) if keep.probe else str)
     if shrink:
         batch = _Working(state, params, batch.live[learning], keep.devices)
     return state, batch, done
@@ -333,9 +352,8 @@ class _Working:
         devices = part_devices(self.size, devices)
         padded = -(-self.size // len(devices)) * len(devices)
         if self.size:
-            pick = jnp.asarray(live)
-            self.parts = split_runs(pad_runs(select_runs(state, pick), padded), devices)
-            self.params = split_runs(pad_runs(jax.tree_util.tree_map(lambda x: x[pick], params), padded), devices)
+            self.parts = split_runs(pad_runs(select_runs(state, live), padded), devices)
+            self.params = split_runs(pad_runs(select_runs(params, live), padded), devices)
 
     def run(self, chunk) -> EpisodeLog:
         """One chunk on every device at once; the log's leaves (chunk, padded runs), on the host."""
@@ -357,7 +375,7 @@ class _Working:
         """``state`` of the whole batch with the working runs' rows replaced by theirs."""
         if not self.size:
             return state
-        return place_runs(state, jnp.asarray(self.live), select_runs(join_runs(self.parts), slice(0, self.size)))
+        return place_runs(state, self.live, select_runs(join_runs(self.parts), slice(0, self.size)))
 
 
 def process_count(n_runs: int) -> int:
@@ -387,41 +405,89 @@ def share_checkpoint(path: Path, i: int, n: int) -> Path:
     return path.with_name(f"{path.stem}.share{i}of{n}{path.suffix}")
 
 
+def checkpoint_processes(path: Path | None, processes: int) -> int:
+    """The processes to resume the checkpoint ``path`` in: those that wrote it (1 for ``path``
+    itself, n for its share files of n, :func:`share_checkpoint`), else ``processes``."""
+    if path is None:
+        return processes
+    path = Path(path)
+    if path.is_file():
+        return 1
+    found = sorted(path.parent.glob(f"{path.stem}.share*of*{path.suffix}"))
+    counts = {int(p.stem.rsplit("of", 1)[1]) for p in found if p.stem.rsplit("of", 1)[1].isdigit()}
+    if len(counts) > 1:
+        raise ValueError(f"{path.parent} holds share checkpoints of {sorted(counts)} processes; keep one set")
+    return counts.pop() if counts else processes
+
+
+def checkpoint_files(path: Path) -> list[Path]:
+    """The checkpoint files a :func:`fit` with ``checkpoint=path`` has written so far."""
+    path = Path(path)
+    return [path] if path.is_file() else sorted(path.parent.glob(f"{path.stem}.share*of*{path.suffix}"))
+
+
 _STOP = None  # in a pinned process: its pool's stop event (set by the parent's should_stop)
 _BARRIER = None  # in a pinned process: its pool's barrier (:func:`together`)
 
 
-def _pin(cores, stop, barrier, cache_dir: str | None) -> None:
-    """A pinned process's initializer: one core, one host device, before JAX starts computing."""
+def _pin(cores, stop, barrier, cache_dir: str | None, records) -> None:
+    """A pinned process's initializer: one core, one host device, before JAX starts computing;
+    its log records go to the parent (``records``, a queue), which logs them as its own."""
     global _STOP, _BARRIER
+    import logging.handlers
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
+    _die_with_parent()
     os.sched_setaffinity(0, {cores.get()})
     os.environ[host.ENV] = "1"
     flags = [f for f in os.environ.get("XLA_FLAGS", "").split() if not f.startswith(host.FLAG)]
     os.environ["XLA_FLAGS"] = " ".join(flags)
     if cache_dir:
         jax.config.update("jax_compilation_cache_dir", cache_dir)
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    root = logging.getLogger()
+    root.handlers[:] = [logging.handlers.QueueHandler(records)]
+    root.setLevel(logging.INFO)
     logging.getLogger("jax._src.xla_bridge").setLevel(logging.WARNING)
     _STOP, _BARRIER = stop, barrier
+
+
+def _die_with_parent() -> None:
+    """On Linux, have the kernel kill this process when its parent dies (even by SIGKILL), so that
+    a killed command leaves nothing training; elsewhere nothing."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() == 1:  # the parent died before the call
+        os._exit(1)
 
 
 @contextlib.contextmanager
 def pinned(processes: int):
     """A ``concurrent.futures.ProcessPoolExecutor`` of ``processes`` spawned processes, each pinned
-    to one core (cycling through the cores this process may use) with one host device; yields
-    (pool, stop event). Submit at most ``processes`` calls, so that each runs in its own process
-    (:func:`together` needs it). On an error the stop event is set and the pool waits for its
-    calls, which stop after their current chunk."""
+    to one core (cycling through the cores this process may use) with one host device, dying with
+    this process, their logging forwarded to this process's handlers (the console, a command's
+    log file); yields (pool, stop event). Submit at most ``processes`` calls, so that each runs in
+    its own process (:func:`together` needs it). On an error the stop event is set and the pool
+    waits for its calls, which stop after their current chunk."""
+    import logging.handlers
+
     context = multiprocessing.get_context("spawn")
-    cores, stop, barrier = context.Queue(), context.Event(), context.Barrier(processes)
+    cores, stop, barrier, records = context.Queue(), context.Event(), context.Barrier(processes), context.Queue()
     cpus = sorted(os.sched_getaffinity(0))
     for i in range(processes):
         cores.put(cpus[i % len(cpus)])
+    handlers = logging.getLogger().handlers or [logging.lastResort]
+    listener = logging.handlers.QueueListener(records, *handlers, respect_handler_level=True)
+    listener.start()
     pool = futures.ProcessPoolExecutor(processes, mp_context=context, initializer=_pin,
-                                       initargs=(cores, stop, barrier, jax.config.jax_compilation_cache_dir))
+                                       initargs=(cores, stop, barrier, jax.config.jax_compilation_cache_dir,
+                                                 records))
     try:
         yield pool, stop
     except BaseException:
@@ -429,6 +495,7 @@ def pinned(processes: int):
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        listener.stop()
 
 
 def together() -> None:
@@ -437,13 +504,13 @@ def together() -> None:
     _BARRIER.wait()
 
 
-def _fit_share(static, params, keys, progress, checkpoint, fingerprint, compact_from):
+def _fit_share(static, params, keys, progress, checkpoint, fingerprint, compact_from, probe):
     """Train one share in a pinned process; its FitResult on the host (numpy), or the episodes
     done if the parent asked to stop."""
     params, keys = jax.tree_util.tree_map(jnp.asarray, (params, keys))
     try:
         result = fit(static, params, keys, progress=progress, checkpoint=checkpoint, fingerprint=fingerprint,
-                     should_stop=_STOP.is_set, compact_from=compact_from)
+                     should_stop=_STOP.is_set, probe=probe, compact_from=compact_from)
     except Interrupted as stopped:
         return stopped.episodes
     return result._replace(state=jax.tree_util.tree_map(np.asarray, result.state))
@@ -451,12 +518,12 @@ def _fit_share(static, params, keys, progress, checkpoint, fingerprint, compact_
 
 def fit_in_processes(static: TrainStatic, params: TrainParams, keys: Array, processes: int, progress: bool = True,
                      checkpoint: Path | None = None, fingerprint: str = "", should_stop=None,
-                     compact_from: int = 16) -> FitResult:
+                     compact_from: int = 16, probe=None) -> FitResult:
     """:func:`fit` of the batch, its runs shared over ``processes`` pinned processes
     (``concurrent.futures.ProcessPoolExecutor``, spawned). Each share checkpoints to its own
     file (:func:`share_checkpoint`, removed once training is complete) and resumes from it;
     ``should_stop`` is polled while they train and stops them all after their current chunk.
-    The progress shown is the first share's. ``seconds`` is the wall time of the whole call
+    The progress shown is the first share's, ``probe`` of its runs. ``seconds`` is the wall time of the whole call
     (starting the processes included), ``compile_seconds`` the largest of the shares'."""
     n_runs = keys.shape[0]
     runs = shares(n_runs, processes)
@@ -467,7 +534,8 @@ def fit_in_processes(static: TrainStatic, params: TrainParams, keys: Array, proc
     t0 = time.perf_counter()
     with pinned(processes) as (pool, stop):
         jobs = [pool.submit(_fit_share, static, *jax.tree_util.tree_map(lambda x, r=rows: x[r], host_tree),
-                            progress and i == 0, paths[i], f"{fingerprint} share {i} of {processes}", compact_from)
+                            progress and i == 0, paths[i], f"{fingerprint} share {i} of {processes}", compact_from,
+                            probe if progress and i == 0 else None)
                 for i, rows in enumerate(runs)]
         while futures.wait(jobs, timeout=0.2).not_done:
             if should_stop is not None and should_stop():

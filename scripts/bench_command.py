@@ -5,7 +5,8 @@
 Runs ``aquajax-train OVERRIDES baselines=[] output.figures=false`` in a temporary directory
 (default overrides: ``+experiment=paper_table5 mdp=tracking train.episodes=3000``), reads the
 env steps and training seconds it reports, then times :func:`aquajax.fastloop.run` (one run,
-one env, the same MDP) right after, and prints one JSON line: both speeds and their ratio.
+one env, the same MDP) right after, the best of three tries (the machine is shared: the
+baseline gets its fastest minute), and prints one JSON line: both speeds and their ratio.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import tempfile
 import time
 
 DEFAULT = ["+experiment=paper_table5", "mdp=tracking", "train.episodes=3000"]
-PYTHON_EPISODES = 300
+PYTHON_EPISODES, PYTHON_TRIES = 150, 3
 TRAINED = re.compile(r"trained (\d+) runs, ([0-9.e+]+) env steps in ([0-9.]+) s")
 
 
@@ -38,9 +39,11 @@ def main(argv: list[str]) -> None:
     from aquajax import config, fastloop
 
     setup = config.resolve(config.compose(overrides))
-    t0 = time.perf_counter()
-    loop = fastloop.run(setup.static._replace(n_envs=1), setup.params, episodes=PYTHON_EPISODES)
-    python_rate = loop.steps / (time.perf_counter() - t0)
+    python_rate = 0.0
+    for _ in range(PYTHON_TRIES):
+        t0 = time.perf_counter()
+        loop = fastloop.run(setup.static._replace(n_envs=1), setup.params, episodes=PYTHON_EPISODES)
+        python_rate = max(python_rate, loop.steps / (time.perf_counter() - t0))
     rate = steps / seconds
     print(json.dumps({
         "command": " ".join(command[:-1]), "runs": runs, "env_steps": steps, "train_s": seconds,

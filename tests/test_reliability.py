@@ -8,7 +8,7 @@ import commands
 import numpy as np
 import pytest
 
-from aquajax import checkpoint
+from aquajax import checkpoint, runner
 
 RUN = ["train.episodes=1500", "train.seeds=2", "train.chunk=100", "baselines=[]", "output.figures=false",
        "output.progress=false"]
@@ -24,12 +24,14 @@ def _start(args, cwd):
     return commands.start("aquajax.cli", args, cwd)
 
 
-def _wait_for(path, proc, timeout=120):
+def _wait_for_checkpoint(run, proc, timeout=120):
+    """The checkpoint files of ``run`` (one per pinned process that trains it), once one exists."""
     t0 = time.time()
-    while not path.exists():
+    while not (found := runner.checkpoint_files(run / checkpoint.FILENAME)):
         assert proc.poll() is None, proc.communicate()
         assert time.time() - t0 < timeout
         time.sleep(0.05)
+    return found
 
 
 def _tables(run):
@@ -43,12 +45,16 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path):
     assert _cli(RUN + [f"hydra.run.dir={whole}"], tmp_path).returncode == 0
     killed = tmp_path / "killed"
     proc = _start(RUN + [f"hydra.run.dir={killed}"], tmp_path)
-    _wait_for(killed / checkpoint.FILENAME, proc)
+    first = _wait_for_checkpoint(killed, proc)[0]
     proc.send_signal(signal.SIGKILL)
     proc.communicate()
     assert not (killed / "metrics.json").exists()
-    _, meta = checkpoint.load(killed / checkpoint.FILENAME)
+    _, meta = checkpoint.load(first)
     assert meta["fingerprint"]
+    time.sleep(1)  # the pinned processes die with the command: no checkpoint changes after it
+    stamps = {p: p.stat().st_mtime_ns for p in runner.checkpoint_files(killed / checkpoint.FILENAME)}
+    time.sleep(2)
+    assert {p: p.stat().st_mtime_ns for p in runner.checkpoint_files(killed / checkpoint.FILENAME)} == stamps
     resumed = _cli(RUN + [f"hydra.run.dir={killed}", "resume=true"], tmp_path)
     assert resumed.returncode == 0, resumed.stderr
     assert "resuming from" in (killed / "cli.log").read_text()
@@ -57,7 +63,7 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path):
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
     ma, mb = (json.loads((d / "metrics.json").read_text()) for d in (whole, killed))
     assert ma["mape"] == mb["mape"] and ma["episodes"] == mb["episodes"]
-    assert not (killed / checkpoint.FILENAME).exists()  # removed once the outputs are written
+    assert not runner.checkpoint_files(killed / checkpoint.FILENAME)  # removed once training is complete
     again = _cli(RUN + [f"hydra.run.dir={killed}", "resume=true"], tmp_path)
     assert again.returncode == 0 and "nothing to do" in again.stdout
 
@@ -66,15 +72,16 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path):
 def test_sigterm_writes_a_checkpoint_and_says_how_to_resume(tmp_path):
     out = tmp_path / "run"
     proc = _start(RUN + ["train.episodes=30000", f"hydra.run.dir={out}"], tmp_path)
-    _wait_for(out / checkpoint.FILENAME, proc)
+    _wait_for_checkpoint(out, proc)
     proc.send_signal(signal.SIGTERM)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 128 + signal.SIGTERM
     lines = [line for line in stderr.strip().splitlines() if line]
     assert len(lines) == 1 and "Traceback" not in stderr, stderr
     assert "stopped by SIGTERM" in lines[0] and "resume=true" in lines[0] and f"hydra.run.dir={out}" in lines[0]
-    leaves, _ = checkpoint.load(out / checkpoint.FILENAME)
-    assert 0 < int(leaves["chunks_done"]) < 300
+    for path in runner.checkpoint_files(out / checkpoint.FILENAME):
+        leaves, _ = checkpoint.load(path)
+        assert 0 < int(leaves["chunks_done"]) < 300
 
 
 @pytest.mark.e2e
