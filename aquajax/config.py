@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import discretise, env, forcing, growth, policy, reference, rewards, schema, train
+from aquajax import calibrate, discretise, env, forcing, growth, policy, reference, rewards, schema, train
 from aquajax.baselines import control, farm, suite
 
 # Warnings of resolve() (values accepted under system.allow_out_of_range, a tank's ignored forcing
@@ -242,12 +242,22 @@ def load_reference(cfg: Mapping) -> reference.Reference:
 
 
 def _growth(cfg: Mapping) -> growth.GrowthParams:
-    """The growth preset's coefficients with ``growth.overrides``; an unusable model names them."""
-    overrides = cfg["growth"]["overrides"]
+    """The growth preset's coefficients, with those of ``growth.calibration`` (an aquajax-calibrate
+    ``calibration.json`` fitted from the same preset) and then ``growth.overrides``; an unusable
+    model names them."""
+    preset, overrides = cfg["growth"]["preset"], dict(cfg["growth"]["overrides"])
+    path = cfg["growth"].get("calibration")
+    fitted = {}
+    if path:
+        source, fitted = calibrate.coefficients_of(input_path(path))
+        if source != preset:
+            raise ValueError(f"growth.calibration={path!r} was fitted from growth preset {source!r}, not "
+                             f"growth.preset={preset!r}; pass growth={source}")
     try:
-        return growth.preset(cfg["growth"]["preset"], **overrides)
+        return growth.preset(preset, **dict(fitted, **overrides))
     except ValueError as err:
-        given = ", ".join(f"growth.overrides.{k}={v:g}" for k, v in overrides.items())
+        given = ", ".join([f"growth.overrides.{k}={v:g}" for k, v in overrides.items()]
+                          + ([f"growth.calibration={path}"] if path else []))
         raise ValueError(f"{err} ({given})" if given else str(err)) from None
 
 

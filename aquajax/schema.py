@@ -190,6 +190,7 @@ class SystemConfig:
 class GrowthConfig:
     preset: str = setting("thailand", names="growth_preset")
     overrides: dict[str, Number] = setting({}, check=_growth_overrides)  # GrowthParams field -> value
+    calibration: str | None = setting(None)  # an aquajax-calibrate calibration.json: its coefficients, then overrides
 
 
 @dataclass

@@ -1,0 +1,371 @@
+"""Calibration of the growth model to a farm's records: ``aquajax-calibrate RECORDS.csv``.
+
+    aquajax-calibrate docs/examples/farm_records.csv fit=[h,kmin] growth=thailand out=calibration
+
+The model starts at the first weighing's mean weight and is stepped daily (the env's Euler step,
+one day) through the records' rations and water; each ration becomes the feeding level the model
+defines, ``f = feed_g / (ration_max * w)`` on the model's own weight ``w``, capped at 1 (fish eat
+at most the maximal ration). The listed coefficients (default ``h`` and ``kmin``) are fitted on a
+log scale, within ``bounds`` times their preset value either way, by optax's L-BFGS (or Adam),
+through the jitted model, to the weighings after the first:
+
+    residual_i = (log w_model(day_i) - log weight_i) / s_i,   s_i = se_i / weight_i
+
+``s_i`` is the weighing's relative standard error (``weight_sd / sqrt(n_weighed)``) where the
+records give it, else 1 with the residual variance estimated from the fit (``SSR / (n - p)``).
+Standard errors come from the Gauss-Newton Hessian ``J^T J`` at the optimum (log scale: a
+coefficient's 95 % interval is ``exp(log c +- 1.96 se)``). A coefficient is reported as not
+identifiable (``value`` null, the reason given, the fitted number kept as ``used``) when the
+Hessian has a flat direction (eigenvalue ratio under :data:`FLAT_RATIO`) that it loads on, or when
+its correlation with another fitted coefficient reaches :data:`CORRELATED`.
+
+Outputs in ``out``: ``calibration.json`` (values, standard errors, intervals, correlations,
+residuals per weighing, RMSE) and ``fit.png`` (records, fitted and preset trajectories). Every
+command takes the calibrated model as ``growth.calibration=OUT/calibration.json`` (with the same
+``growth.preset``; ``growth.overrides`` still apply on top).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import math
+import sys
+from pathlib import Path
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from aquajax import forcing, growth, records
+
+FITTABLE = ("h", "kmin", "m", "n", "b", "a", "rho", "j", "kappa", "Topt", "Tmin", "Tmax")
+METHODS = ("lbfgs", "adam")
+FLAT_RATIO = 1e-8  # smallest / largest eigenvalue of J^T J below which a direction counts as flat
+CORRELATED = 0.99  # |correlation| from which two fitted coefficients are not separately identifiable
+Z95 = 1.959964  # two-sided 95 % normal quantile
+
+
+class Options(NamedTuple):
+    """How to fit (the command's settings)."""
+
+    fit: tuple[str, ...] = ("h", "kmin")
+    preset: str = "thailand"
+    method: str = "lbfgs"
+    steps: int = 300  # optimiser iterations at most
+    bounds: float = 10.0  # each coefficient within [preset / bounds, preset * bounds]
+    learning_rate: float = 0.05  # Adam's, on the log scale
+    temperature: float = forcing.DEFAULT_TEMPERATURE  # degC, where the records give none
+    DO: float = forcing.DEFAULT_DO  # mg/l, where the records give none
+    UIA: float = forcing.DEFAULT_UIA  # mg/l, where the records give none
+    max_gap: int = records.MAX_GAP_DAYS  # days between two rows at most
+
+
+def check(options: Options) -> None:
+    """Raise ValueError (one line, naming the setting) on settings the fit cannot use."""
+    bad = [name for name in options.fit if name not in FITTABLE]
+    if not options.fit or bad:
+        raise ValueError(f"fit={list(options.fit)}: fit at least one of {list(FITTABLE)}")
+    if len(set(options.fit)) != len(options.fit):
+        raise ValueError(f"fit={list(options.fit)} names a coefficient twice")
+    if options.preset not in growth.PRESETS:
+        raise ValueError(f"growth={options.preset!r} is unknown; allowed: {sorted(growth.PRESETS)}")
+    if options.method not in METHODS:
+        raise ValueError(f"method={options.method!r} is unknown; allowed: {list(METHODS)}")
+    if options.steps < 1 or not options.bounds > 1 or not options.learning_rate > 0:
+        raise ValueError(f"steps={options.steps} must be >= 1, bounds={options.bounds} > 1 and "
+                         f"learning_rate={options.learning_rate} > 0")
+    if options.max_gap < 1:
+        raise ValueError(f"max_gap={options.max_gap} must be >= 1 day")
+
+
+class Data(NamedTuple):
+    """The records as the jitted model reads them (D days, K weighings after the first)."""
+
+    feed_g: jax.Array  # (D - 1,), g per fish each day before the last
+    T: jax.Array  # (D - 1,), degC
+    DO: jax.Array  # (D - 1,), mg/l
+    UIA: jax.Array  # (D - 1,), mg/l
+    w0: jax.Array  # (), g, the first weighing
+    at: jax.Array  # (K,), int, the weighings' day indices
+    log_weight: jax.Array  # (K,), log g
+    scale: jax.Array  # (K,), the residuals' divisors s_i
+
+
+def data_of(rec: records.Records, options: Options) -> Data:
+    """The model's inputs from the records; mixed weighings (some with a standard error, some
+    without) are an error."""
+    days = len(rec.day)
+    water = {name: rec.water.get(name, np.full(days, default)) for name, default in
+             (("temperature", options.temperature), ("DO", options.DO), ("UIA", options.UIA))}
+    at = np.flatnonzero(rec.weighed)[1:]
+    se = rec.weight_se[at]
+    if np.isnan(se).any() and not np.isnan(se).all():
+        day = rec.day[at[np.isnan(se)][0]]
+        raise ValueError(f"records {rec.path!r} day {day}: a weighing without n_weighed and weight_sd among "
+                         f"weighings with them; give them for every weighing or none")
+    scale = np.ones(len(at)) if np.isnan(se).all() else se / rec.weight[at]
+    f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
+    return Data(feed_g=f32(rec.feed_g[:-1]), T=f32(water["temperature"][:-1]), DO=f32(water["DO"][:-1]),
+                UIA=f32(water["UIA"][:-1]), w0=f32(rec.weight[rec.weighed][0]), at=jnp.asarray(at),
+                log_weight=f32(np.log(rec.weight[at])), scale=f32(scale))
+
+
+def with_coefficients(base: growth.GrowthParams, names: tuple[str, ...], log_values: jax.Array):
+    """``base`` with coefficients ``names`` set to ``exp(log_values)``."""
+    return base._replace(**{name: jnp.exp(log_values[i]) for i, name in enumerate(names)})
+
+
+@jax.jit
+def trajectory(params: growth.GrowthParams, data: Data) -> jax.Array:
+    """The model's weight (D,) g on every day of the records, from the first weighing."""
+    def day(w, x):
+        feed, T, DO, UIA = x
+        f = jnp.clip(feed / (params.ration_max * w), 0.0, 1.0)
+        return growth.integrate(w, f, T, DO, UIA, params, days=1.0), w
+
+    last, before = jax.lax.scan(day, data.w0, (data.feed_g, data.T, data.DO, data.UIA))
+    return jnp.append(before, last)
+
+
+@functools.partial(jax.jit, static_argnums=2)
+def fed_at_level(params: growth.GrowthParams, data: Data, level: float) -> jax.Array:
+    """The model's weight (D,) g from ``data.w0`` fed at feeding level ``level`` every day (in the
+    records' water; their rations are not read)."""
+    def day(w, x):
+        T, DO, UIA = x
+        return growth.integrate(w, jnp.float32(level), T, DO, UIA, params, days=1.0), w
+
+    last, before = jax.lax.scan(day, data.w0, (data.T, data.DO, data.UIA))
+    return jnp.append(before, last)
+
+
+@functools.partial(jax.jit, static_argnums=1)
+def residuals(log_values: jax.Array, names: tuple[str, ...], base: growth.GrowthParams, data: Data) -> jax.Array:
+    """(K,) scaled log residuals of the weighings after the first."""
+    w = trajectory(with_coefficients(base, names, log_values), data)
+    return (jnp.log(w[data.at]) - data.log_weight) / data.scale
+
+
+class Fit(NamedTuple):
+    log_values: np.ndarray  # (p,) fitted log coefficients
+    loss: float  # 0.5 * sum of squared residuals
+    iterations: int
+    converged: bool  # the gradient's norm fell under the tolerance
+
+
+def fit(names: tuple[str, ...], base: growth.GrowthParams, data: Data, options: Options) -> Fit:
+    """Minimise 0.5 * |residuals|^2 over the log coefficients within the bounds (a tanh maps an
+    unbounded variable onto them; it starts at the preset values), in one compiled loop."""
+    log_values, iterations, converged, value = _solve(names, base, data, options)
+    return Fit(log_values=np.asarray(log_values), loss=float(value), iterations=int(iterations),
+               converged=bool(converged))
+
+
+@functools.partial(jax.jit, static_argnums=(0, 3))
+def _solve(names: tuple[str, ...], base: growth.GrowthParams, data: Data, options: Options):
+    start = jnp.log(jnp.stack([jnp.float32(getattr(base, n)) for n in names]))
+    to_log = lambda u: start + jnp.float32(math.log(options.bounds)) * jnp.tanh(u)  # noqa: E731
+    loss = lambda u: 0.5 * jnp.sum(residuals(to_log(u), names, base, data) ** 2)  # noqa: E731
+    if options.method == "lbfgs":
+        solver, value_and_grad = optax.lbfgs(), optax.value_and_grad_from_state(loss)
+    else:
+        solver, value_and_grad = optax.adam(options.learning_rate), jax.value_and_grad(loss)
+
+    def step(carry):
+        u, state, i, _ = carry
+        if options.method == "lbfgs":
+            value, grad = value_and_grad(u, state=state)
+            updates, state = solver.update(grad, state, u, value=value, grad=grad, value_fn=loss)
+        else:
+            value, grad = value_and_grad(u)
+            updates, state = solver.update(grad, state, u)
+        return optax.apply_updates(u, updates), state, i + 1, optax.tree_utils.tree_norm(grad)
+
+    u = jnp.zeros_like(start)
+    tolerance = 1e-6 * jnp.maximum(1.0, loss(u))
+    carry = (u, solver.init(u), jnp.int32(0), jnp.float32(jnp.inf))
+    u, _, i, grad_norm = jax.lax.while_loop(lambda c: (c[2] < options.steps) & (c[3] >= tolerance), step, carry)
+    return to_log(u), i, grad_norm < tolerance, loss(u)
+
+
+def uncertainty(names, base, data, log_values, known_scale: bool) -> dict:
+    """Standard errors (log scale), correlation and identifiability from the Gauss-Newton Hessian."""
+    jac = np.asarray(jax.jacfwd(residuals)(jnp.asarray(log_values), names, base, data), float)
+    r = np.asarray(residuals(jnp.asarray(log_values), names, base, data), float)
+    n, p = jac.shape
+    hessian = jac.T @ jac
+    eigenvalues, vectors = np.linalg.eigh(hessian)
+    top = max(float(eigenvalues[-1]), 1e-300)
+    flat = [i for i in range(p) if eigenvalues[i] / top < FLAT_RATIO]
+    unidentified = {names[k]: "a flat direction of the fit (the records cannot tell it apart from "
+                    + ", ".join(names[j] for j in range(p) if j != k and abs(vectors[j, i]) > 0.1) + ")"
+                    for i in flat for k in range(p) if abs(vectors[k, i]) > 0.1}
+    dof = n - (p - len(flat))  # the residuals less the directions the records fix
+    variance = 1.0 if known_scale else (float(r @ r) / dof if dof > 0 else math.nan)
+    if not math.isfinite(variance):
+        return {"se": [math.nan] * p, "correlation": None, "unidentified": unidentified, "dof": dof,
+                "variance": variance}
+    # The pseudo-inverse leaves the flat directions out: the coefficients off them keep their errors.
+    inverse = np.where(eigenvalues / top < FLAT_RATIO, 0.0, 1.0 / np.maximum(eigenvalues, 1e-300))
+    covariance = variance * (vectors * inverse) @ vectors.T
+    se = np.sqrt(np.maximum(np.diag(covariance), 0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        correlation = covariance / np.outer(se, se)
+    for a in range(p):
+        for b in range(p):
+            if a != b and abs(correlation[a, b]) >= CORRELATED and names[a] not in unidentified:
+                unidentified[names[a]] = (f"correlation {correlation[a, b]:+.3f} with {names[b]}: the records fix "
+                                          f"a combination of the two, not each")
+    correlation = np.where(np.isfinite(correlation), correlation, np.nan)
+    return {"se": se.tolist(), "correlation": [[None if np.isnan(x) else float(x) for x in row] for row in correlation],
+            "unidentified": unidentified, "dof": dof, "variance": variance}
+
+
+def calibrate(path: str | Path, options: Options | None = None) -> dict:
+    """Fit the model to the records at ``path`` (``options`` default: :class:`Options`()); the
+    content of ``calibration.json``."""
+    options = Options() if options is None else options
+    check(options)
+    rec = records.load(path, options.max_gap)
+    base = growth.preset(options.preset)
+    data = data_of(rec, options)
+    known_scale = not np.isnan(rec.weight_se[np.flatnonzero(rec.weighed)[1:]]).all()
+    result = fit(options.fit, base, data, options)
+    spread = uncertainty(options.fit, base, data, result.log_values, known_scale)
+    fitted = with_coefficients(base, options.fit, jnp.asarray(result.log_values))
+    coefficients = {}
+    for i, name in enumerate(options.fit):
+        value, se = float(math.exp(result.log_values[i])), spread["se"][i]
+        reason = spread["unidentified"].get(name)
+        if reason is None and not math.isfinite(se):
+            reason = "no residual degrees of freedom to estimate the error from (give n_weighed and weight_sd)"
+        at_bound = abs(result.log_values[i] - math.log(getattr(base, name))) > math.log(options.bounds) * 0.999
+        coefficients[name] = {
+            "value": None if reason else value, "used": value, "preset": float(getattr(base, name)),
+            "se": None if reason else value * se,
+            "ci95": None if reason else [value * math.exp(-Z95 * se), value * math.exp(Z95 * se)],
+            "identifiable": reason is None, "reason": reason, "at_bound": bool(at_bound)}
+    model = np.asarray(trajectory(fitted, data), float)
+    preset_model = np.asarray(trajectory(base, data), float)
+    weighed = np.flatnonzero(rec.weighed)
+    se = [None if np.isnan(x) else float(x) for x in rec.weight_se]
+    rows = [{"day": int(rec.day[i]), "observed_g": float(rec.weight[i]), "fitted_g": float(model[i]),
+             "preset_g": float(preset_model[i]), "se_g": se[i], "residual_g": float(model[i] - rec.weight[i])}
+            for i in weighed]
+    errors = np.array([row["residual_g"] for row in rows[1:]])
+    return {"records": str(path), "preset": options.preset, "fit": list(options.fit), "method": options.method,
+            "bounds": options.bounds, "coefficients": coefficients,
+            "correlation": {"names": list(options.fit), "matrix": spread["correlation"]},
+            "weighings": rows, "rmse_g": float(np.sqrt(np.mean(errors ** 2))),
+            "rmse_log": float(np.sqrt(np.mean(np.asarray(residuals(jnp.asarray(result.log_values), options.fit, base,
+                                                                     data)) ** 2 * np.asarray(data.scale) ** 2))),
+            "dof": spread["dof"], "loss": result.loss, "iterations": result.iterations,
+            "converged": result.converged, "days": [int(rec.day[0]), int(rec.day[-1])],
+            "trajectory": {"day": rec.day.tolist(), "fitted_g": model.tolist(), "preset_g": preset_model.tolist()}}
+
+
+def coefficients_of(path: str | Path) -> tuple[str, dict[str, float]]:
+    """(preset, coefficient -> value) of a ``calibration.json``: the model it calibrated."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"growth.calibration={str(path)!r} does not exist (write one with aquajax-calibrate)")
+    try:
+        content = json.loads(path.read_text())
+        return content["preset"], {k: float(v["used"]) for k, v in content["coefficients"].items()}
+    except (ValueError, KeyError, TypeError) as err:
+        raise ValueError(f"growth.calibration={str(path)!r} is not a calibration.json of aquajax-calibrate "
+                         f"({err})") from None
+
+
+def figure(result: dict, out: Path) -> None:
+    """``fit.png``: the weighings (with their 95 % error bars where known), the fitted and the
+    preset model."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    t = result["trajectory"]
+    ax.plot(t["day"], t["preset_g"], "C7--", lw=1.2, label=f"preset {result['preset']}")
+    fitted = ", ".join(f"{k} {v['used']:.4g}" for k, v in result["coefficients"].items())
+    ax.plot(t["day"], t["fitted_g"], "C0", lw=1.5, label=f"calibrated ({fitted})")
+    rows = result["weighings"]
+    se = [Z95 * (r["se_g"] or 0.0) for r in rows]
+    ax.errorbar([r["day"] for r in rows], [r["observed_g"] for r in rows], yerr=se, fmt="ko", ms=3, lw=1,
+                label="weighings")
+    ax.set_xlabel("day")
+    ax.set_ylabel("mean weight (g)")
+    ax.set_title(f"calibration to {Path(result['records']).name}: RMSE {result['rmse_g']:.2f} g", fontsize=10)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "fit.png", dpi=120)
+    plt.close(fig)
+
+
+def _list(text: str) -> tuple[str, ...]:
+    return tuple(x.strip() for x in text.strip().strip("[]").split(",") if x.strip())
+
+
+def parse(argv: list[str] | None) -> tuple[Path, Options, Path]:
+    parser = argparse.ArgumentParser(
+        prog="aquajax-calibrate", description="Fit the growth model's coefficients to a farm's records.",
+        epilog="example: aquajax-calibrate docs/examples/farm_records.csv fit=[h,kmin] growth=thailand "
+               "out=calibration; then any command: growth.calibration=calibration/calibration.json")
+    parser.add_argument("records", type=Path, help="CSV: day,weight,feed_g[,n_weighed,weight_sd][,temperature,DO,UIA]")
+    parser.add_argument("settings", nargs="*", help="fit=[h,kmin] growth=PRESET out=DIR method=lbfgs|adam steps=N "
+                        "bounds=X learning_rate=X temperature=C DO=X UIA=X max_gap=DAYS")
+    args = parser.parse_args(argv)
+    given, out = {}, Path("calibration")
+    kinds = {"steps": int, "max_gap": int, "bounds": float, "learning_rate": float, "temperature": float,
+             "DO": float, "UIA": float}
+    for item in args.settings:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"setting {item!r} must be key=value")
+        if key == "out":
+            out = Path(value)
+        elif key == "fit":
+            given["fit"] = _list(value)
+        elif key == "growth":
+            given["preset"] = value
+        elif key == "method":
+            given["method"] = value
+        elif key in kinds:
+            try:
+                given[key] = kinds[key](value)
+            except ValueError:
+                raise ValueError(f"{key}={value!r} must be a {kinds[key].__name__}") from None
+        else:
+            raise ValueError(f"unknown setting {key!r}; allowed: fit, growth, out, method, {', '.join(kinds)}")
+    return args.records, Options(**given), out
+
+
+def main(argv: list[str] | None = None) -> None:
+    try:
+        path, options, out = parse(argv)
+        result = calibrate(path, options)
+    except ValueError as err:
+        print(f"aquajax-calibrate: error: {err}", file=sys.stderr)
+        sys.exit(2)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "calibration.json").write_text(json.dumps(result, indent=2) + "\n")
+    figure(result, out)
+    for name, c in result["coefficients"].items():
+        if c["identifiable"]:
+            low, high = c["ci95"]
+            print(f"[aquajax] {name} = {c['value']:.5g} (95 % interval {low:.5g}-{high:.5g}; preset {c['preset']:.5g})"
+                  f"{'  at its bound' if c['at_bound'] else ''}")
+        else:
+            print(f"[aquajax] {name}: not identifiable: {c['reason']} (fitted {c['used']:.5g}, kept in the model)")
+    print(f"[aquajax] RMSE {result['rmse_g']:.3f} g over {len(result['weighings']) - 1} weighings; "
+          f"{'converged' if result['converged'] else 'not converged'} in {result['iterations']} iterations")
+    print(f"[aquajax] outputs in {out}; use the model with growth.calibration={out / 'calibration.json'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,127 @@
+"""Calibration to a farm's records: known coefficients recovered, honest intervals, flat directions
+reported, bad records refused with their row, and the calibrated model taken by every command."""
+
+import json
+
+import numpy as np
+import pytest
+
+from aquajax import calibrate, config, farmsim, growth, records
+
+TRUE = dict(h=0.75, kmin=0.0016)
+
+
+def _records(tmp_path, name="farm.csv", **kwargs):
+    path = tmp_path / name
+    records.write(path, farmsim.simulated(growth.preset("thailand", **TRUE), **dict(dict(days=200), **kwargs)))
+    return path
+
+
+def test_noise_free_records_give_back_the_coefficients(tmp_path):
+    result = calibrate.calibrate(_records(tmp_path))
+    for name, truth in TRUE.items():
+        c = result["coefficients"][name]
+        assert c["identifiable"] and abs(c["value"] / truth - 1) < 1e-3, (name, c)
+        assert c["preset"] == growth.PRESETS["thailand"][name]
+    assert result["converged"] and result["rmse_g"] < 0.01
+    assert len(result["weighings"]) == 16 and result["dof"] == 13  # 15 residuals, 2 coefficients
+
+
+def test_adam_gets_there_too(tmp_path):
+    result = calibrate.calibrate(_records(tmp_path), calibrate.Options(method="adam", steps=2000))
+    for name, truth in TRUE.items():
+        assert abs(result["coefficients"][name]["value"] / truth - 1) < 1e-2
+
+
+def test_intervals_from_sampled_weighings_cover_the_truth_in_most_seeds(tmp_path):
+    """30 fish weighed every 14 days, weights scattered with a CV of 0.2: the 95 % intervals cover
+    the true h and kmin in at least 16 of 20 seeds each (the share a 95 % interval should give,
+    less the binomial spread: P(X < 16) = 1.6 % for X ~ Bin(20, 0.95))."""
+    covered = {name: 0 for name in TRUE}
+    for seed in range(20):
+        result = calibrate.calibrate(_records(tmp_path, n_weighed=30, cv=0.2, seed=seed))
+        for name, truth in TRUE.items():
+            low, high = result["coefficients"][name]["ci95"]
+            covered[name] += low <= truth <= high
+    assert min(covered.values()) >= 16, covered
+
+
+def test_a_flat_direction_is_reported_not_given_as_a_number(tmp_path):
+    """h and rho enter the model only as their product: the records fix h * rho (and kmin), not h
+    or rho alone."""
+    result = calibrate.calibrate(_records(tmp_path), calibrate.Options(fit=("h", "rho", "kmin")))
+    assert result["coefficients"]["kmin"]["identifiable"]
+    for name in ("h", "rho"):
+        c = result["coefficients"][name]
+        assert not c["identifiable"] and c["value"] is None and c["ci95"] is None
+        assert "flat direction" in c["reason"] or "correlation" in c["reason"]
+    product = result["coefficients"]["h"]["used"] * result["coefficients"]["rho"]["used"]
+    assert abs(product / TRUE["h"] - 1) < 1e-3  # the combination the records do fix
+
+
+def _bad(tmp_path, text):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    return path
+
+
+GOOD_ROWS = "1,5,0.12\n8,,0.15\n15,8,0.2\n22,,0.25\n29,12,0.3\n"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("day,weight\n1,5\n", "no column 'feed_g'"),
+    ("day,weight,feed_g\n1,5,0.1\n1,6,0.1\n8,7,0.1\n15,8,0.1\n", "line 3: day 1 repeats"),
+    ("day,weight,feed_g\n1,5,0.1\n8,6,0.1\n4,7,0.1\n15,8,0.1\n", "line 4: day 4 comes before"),
+    ("day,weight,feed_g\n1,5,0.1\n8,0,0.1\n15,8,0.1\n22,9,0.1\n", r"line 3: weight='0' must be > 0"),
+    ("day,weight,feed_g\n1,5,0.1\n8,-2,0.1\n15,8,0.1\n22,9,0.1\n", r"line 3: weight='-2' must be > 0"),
+    ("day,weight,feed_g\n1,5,0.1\n8,6,\n15,8,0.1\n22,9,0.1\n", "line 3: feed_g is missing"),
+    ("day,weight,feed_g\n1,5,0.1\n8,6,-1\n15,8,0.1\n22,9,0.1\n", r"line 3: feed_g='-1' must be >= 0"),
+    ("day,weight,feed_g\n1,5,0.1\n8,6,0.1\n15,,0.1\n", "hold 2 weighing"),
+    ("day,weight,feed_g\n1,5,0.1\n8,6,0.1\n60,8,0.1\n70,9,0.1\n", "line 4: 52 days since the row above"),
+    ("day,weight,feed_g\n1,5,0.1\n8,six,0.1\n15,8,0.1\n", "line 3: weight='six' is not a number"),
+    ("day,weight,feed_g\n1.5,5,0.1\n8,6,0.1\n15,8,0.1\n", "line 2: day='1.5' must be a whole number"),
+    ("day,weight,feed_g,n_weighed\n1,5,0.1,3\n", "n_weighed and weight_sd go together"),
+    ("day,weight,feed_g,n_weighed,weight_sd\n1,5,0.1,0,1\n8,6,0.1,3,1\n15,8,0.1,3,1\n", "n_weighed='0'"),
+])
+def test_bad_records_are_refused_naming_the_row(tmp_path, text, message):
+    with pytest.raises(ValueError, match=message):
+        records.load(_bad(tmp_path, text))
+
+
+def test_records_hold_each_ration_until_the_next_row_and_interpolate_the_water(tmp_path):
+    rec = records.load(_bad(tmp_path, "day,weight,feed_g,temperature\n1,5,0.1,28\n4,,0.2,\n6,7,0.3,30\n8,8,,\n"))
+    np.testing.assert_array_equal(rec.day, np.arange(1, 9))
+    np.testing.assert_allclose(rec.feed_g[:7], [0.1, 0.1, 0.1, 0.2, 0.2, 0.3, 0.3])
+    np.testing.assert_allclose(rec.water["temperature"], [28, 28.4, 28.8, 29.2, 29.6, 30, 30, 30])
+    assert rec.weighed.sum() == 3 and np.isnan(rec.weight_se).all()
+
+
+def test_bad_settings_are_one_line_errors(tmp_path):
+    path = _records(tmp_path)
+    for options, message in [(calibrate.Options(fit=("h", "w_floor")), "fit at least one of"),
+                             (calibrate.Options(fit=()), "fit at least one of"),
+                             (calibrate.Options(method="newton"), "method='newton' is unknown"),
+                             (calibrate.Options(bounds=1.0), "bounds=1.0 > 1"),
+                             (calibrate.Options(preset="mars"), "growth='mars' is unknown")]:
+        with pytest.raises(ValueError, match=message):
+            calibrate.calibrate(path, options)
+    with pytest.raises(ValueError, match="unknown setting 'fits'"):
+        calibrate.parse([str(path), "fits=h"])
+    assert calibrate.parse([str(path), "fit=[h,kmin,rho]", "steps=5"])[1].fit == ("h", "kmin", "rho")
+
+
+def test_the_calibrated_model_is_a_growth_config(tmp_path):
+    out = tmp_path / "cal"
+    calibrate.main([str(_records(tmp_path)), f"out={out}"])
+    assert (out / "fit.png").stat().st_size > 0
+    content = json.loads((out / "calibration.json").read_text())
+    setup = config.resolve(config.compose([f"growth.calibration={out / 'calibration.json'}",
+                                           "+growth.overrides.rho=0.9"]))
+    g = setup.params.env.growth
+    assert float(g.h) == pytest.approx(content["coefficients"]["h"]["used"], rel=1e-6)
+    assert float(g.kmin) == pytest.approx(content["coefficients"]["kmin"]["used"], rel=1e-6)
+    assert float(g.rho) == pytest.approx(0.9)  # overrides on top
+    with pytest.raises(ValueError, match="fitted from growth preset 'thailand', not growth.preset='paper'"):
+        config.resolve(config.compose([f"growth.calibration={out / 'calibration.json'}", "growth=paper"]))
+    with pytest.raises(ValueError, match="does not exist"):
+        config.resolve(config.compose([f"growth.calibration={tmp_path / 'none.json'}"]))
