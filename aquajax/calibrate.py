@@ -47,6 +47,9 @@ METHODS = ("lbfgs", "adam")
 FLAT_RATIO = 1e-8  # smallest / largest eigenvalue of J^T J below which a direction counts as flat
 CORRELATED = 0.99  # |correlation| from which two fitted coefficients are not separately identifiable
 Z95 = 1.959964  # two-sided 95 % normal quantile
+# The fit has converged once the loss (float32) has not fallen by STALL_RELATIVE of itself for
+# STALL_STEPS iterations: its gradient does not reach a tolerance near zero at float32 precision.
+STALL_RELATIVE, STALL_STEPS = 1e-6, 20
 
 
 class Options(NamedTuple):
@@ -131,15 +134,15 @@ def trajectory(params: growth.GrowthParams, data: Data) -> jax.Array:
     return jnp.append(before, last)
 
 
-@functools.partial(jax.jit, static_argnums=2)
-def fed_at_level(params: growth.GrowthParams, data: Data, level: float) -> jax.Array:
-    """The model's weight (D,) g from ``data.w0`` fed at feeding level ``level`` every day (in the
-    records' water; their rations are not read)."""
+@jax.jit
+def fed_at_levels(params: growth.GrowthParams, data: Data, levels: jax.Array) -> jax.Array:
+    """The model's weight (D,) g from ``data.w0`` fed at feeding level ``levels[d]`` (D,) on day d
+    (in the records' water; their rations are not read)."""
     def day(w, x):
-        T, DO, UIA = x
-        return growth.integrate(w, jnp.float32(level), T, DO, UIA, params, days=1.0), w
+        f, T, DO, UIA = x
+        return growth.integrate(w, f, T, DO, UIA, params, days=1.0), w
 
-    last, before = jax.lax.scan(day, data.w0, (data.T, data.DO, data.UIA))
+    last, before = jax.lax.scan(day, data.w0, (levels[:-1], data.T, data.DO, data.UIA))
     return jnp.append(before, last)
 
 
@@ -154,12 +157,13 @@ class Fit(NamedTuple):
     log_values: np.ndarray  # (p,) fitted log coefficients
     loss: float  # 0.5 * sum of squared residuals
     iterations: int
-    converged: bool  # the gradient's norm fell under the tolerance
+    converged: bool  # the loss stalled (STALL_STEPS) within the iteration limit
 
 
 def fit(names: tuple[str, ...], base: growth.GrowthParams, data: Data, options: Options) -> Fit:
     """Minimise 0.5 * |residuals|^2 over the log coefficients within the bounds (a tanh maps an
-    unbounded variable onto them; it starts at the preset values), in one compiled loop."""
+    unbounded variable onto them; it starts at the preset values), in one compiled loop; the best
+    iterate, and whether the loss stalled (:data:`STALL_STEPS`) before ``options.steps``."""
     log_values, iterations, converged, value = _solve(names, base, data, options)
     return Fit(log_values=np.asarray(log_values), loss=float(value), iterations=int(iterations),
                converged=bool(converged))
@@ -176,20 +180,22 @@ def _solve(names: tuple[str, ...], base: growth.GrowthParams, data: Data, option
         solver, value_and_grad = optax.adam(options.learning_rate), jax.value_and_grad(loss)
 
     def step(carry):
-        u, state, i, _ = carry
+        u, state, i, best_u, best, since = carry
         if options.method == "lbfgs":
             value, grad = value_and_grad(u, state=state)
             updates, state = solver.update(grad, state, u, value=value, grad=grad, value_fn=loss)
         else:
             value, grad = value_and_grad(u)
             updates, state = solver.update(grad, state, u)
-        return optax.apply_updates(u, updates), state, i + 1, optax.tree_utils.tree_norm(grad)
+        better = value < best * (1.0 - STALL_RELATIVE)
+        best_u, best = jnp.where(value < best, u, best_u), jnp.minimum(value, best)
+        return optax.apply_updates(u, updates), state, i + 1, best_u, best, jnp.where(better, 0, since + 1)
 
     u = jnp.zeros_like(start)
-    tolerance = 1e-6 * jnp.maximum(1.0, loss(u))
-    carry = (u, solver.init(u), jnp.int32(0), jnp.float32(jnp.inf))
-    u, _, i, grad_norm = jax.lax.while_loop(lambda c: (c[2] < options.steps) & (c[3] >= tolerance), step, carry)
-    return to_log(u), i, grad_norm < tolerance, loss(u)
+    carry = (u, solver.init(u), jnp.int32(0), u, jnp.float32(jnp.inf), jnp.int32(0))
+    carry = jax.lax.while_loop(lambda c: (c[2] < options.steps) & (c[5] < STALL_STEPS), step, carry)
+    _, _, i, best_u, best, since = carry
+    return to_log(best_u), i, since >= STALL_STEPS, best
 
 
 def uncertainty(names, base, data, log_values, known_scale: bool) -> dict:

@@ -54,6 +54,7 @@ def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: 
         io.write_tables(where / "q_tables.npz", result, setup)
         seed = io.best_seed(result)
         io.write_schedule(where / "schedule.csv", result, setup.reference, seed, setup.stocking)
+        io.write_policy_table(where / "policy.csv", result, point_setup, seed)
         if result.baselines:
             io.write_baselines(where / "baselines.json", result)
             io.write_baseline_schedule(where / "baselines_schedule.csv", result, setup.reference)

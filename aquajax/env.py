@@ -286,18 +286,24 @@ def apply_controls(
     )
     ration = growth.daily_ration(state.w, f, params.growth) * params.step_days
     t_next = state.t + 1
-    start = params.series_start
-    if config.reward_timing == "current":
-        error = rewards.tracking_error(state.w, _at(params.w_ref, state.t, start))
-    elif config.reward_timing == "previous":
-        error = rewards.tracking_error(state.w, _at(params.w_ref, jnp.maximum(state.t - 1, 0), start))
-    else:
-        error = rewards.tracking_error(w_next, _at(params.w_ref, t_next, start))
-    r = rewards.reward(params.reward_weights, error, f, params.lam)
+    r, error = reward(state.w, w_next, state.t, f, params, config)
     new_state = EnvState(w=w_next, t=t_next, feed=state.feed + ration)
     terminated, truncated = episode_over(w_next, t_next, params, config)
     info = StepInfo(f=f, T=T, ration=ration, error=error, terminated=terminated)
     return observe(new_state, params), new_state, r, terminated | truncated, info
+
+
+def reward(w: Array, w_next: Array, t: Array, f: Array, params: EnvParams, config: EnvConfig):
+    """(reward, tracking error) of the step from weight ``w`` (g) on step ``t`` to ``w_next`` at
+    feeding level ``f``, its error measured as ``config.reward_timing`` says."""
+    start = params.series_start
+    if config.reward_timing == "current":
+        error = rewards.tracking_error(w, _at(params.w_ref, t, start))
+    elif config.reward_timing == "previous":
+        error = rewards.tracking_error(w, _at(params.w_ref, jnp.maximum(t - 1, 0), start))
+    else:
+        error = rewards.tracking_error(w_next, _at(params.w_ref, t + 1, start))
+    return rewards.reward(params.reward_weights, error, f, params.lam), error
 
 
 def water(state: EnvState, params: EnvParams) -> tuple[Array, Array]:

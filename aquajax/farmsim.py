@@ -11,10 +11,10 @@ import numpy as np
 from aquajax import calibrate, forcing
 
 
-def simulated(params, days: int, level: float = 0.8, every: int = 14, n_weighed: int = 0, cv: float = 0.2,
+def simulated(params, days: int, level=0.8, every: int = 14, n_weighed: int = 0, cv: float = 0.2,
               seed: int = 0, w0: float = 5.0, temperature: float = 29.7) -> list[dict]:
     """Records of a simulated farm: fish grown by ``params`` (growth.GrowthParams) from ``w0`` g,
-    fed at a constant feeding level ``level`` in constant water, weighed on day 1, every ``every``
+    fed at feeding level ``level`` (a number, or one per day (days,)) in constant water, weighed on day 1, every ``every``
     days and on the last day; with ``n_weighed`` > 0 each weighing is the mean of that many fish
     whose weights scatter around the model's with coefficient of variation ``cv`` (NumPy seed
     ``seed``), with their standard deviation; else the model's weight itself. Rows as
@@ -24,11 +24,12 @@ def simulated(params, days: int, level: float = 0.8, every: int = 14, n_weighed:
                           DO=np.full(steps, forcing.DEFAULT_DO, np.float32), UIA=np.zeros(steps, np.float32),
                           w0=np.float32(w0), at=np.zeros(0, int), log_weight=np.zeros(0, np.float32),
                           scale=np.zeros(0, np.float32))
-    w = np.asarray(calibrate.fed_at_level(params, data, level), float)
+    levels = np.broadcast_to(np.asarray(level, np.float32), (days,))
+    w = np.asarray(calibrate.fed_at_levels(params, data, levels), float)
     rng = np.random.default_rng(seed)
     rows = []
     for i in range(days):
-        row = {"day": i + 1, "weight": "", "feed_g": f"{params.ration_max * level * w[i]:.6g}"}
+        row = {"day": i + 1, "weight": "", "feed_g": f"{params.ration_max * levels[i] * w[i]:.6g}"}
         if i % every == 0 or i == days - 1:
             if n_weighed:
                 fish = w[i] * (1.0 + cv * rng.standard_normal(n_weighed))

@@ -124,6 +124,38 @@ def write_schedule(path: Path, result: PointResult, ref: Reference, seed: int, s
             out.writerow(row)
 
 
+def write_policy_table(path: Path, result: PointResult, setup, seed: int) -> None:
+    """policy.csv: one seed's table as a person can follow it, a row per time bin (days) and weight
+    class, the ration to give: feeding level, % of body weight, g per fish at the class's middle
+    weight (its lower edge for the open top class) and kg per cage of ``setup.stocking`` fish.
+    Unlike schedule.csv it holds for fish off the model's trajectory too (weigh, find the row)."""
+    grid, cfg, env_params = setup.static.grid, setup.static.env, setup.params.env
+    levels, ration_max = np.asarray(env_params.feed_levels), float(env_params.growth.ration_max)
+    temperatures = np.asarray(env_params.temperatures)
+    water = np.asarray(env_params.forcing.T)
+    days = np.asarray(setup.reference.day)
+    with Path(path).open("w", newline="") as handle:
+        out = csv.writer(handle)
+        out.writerow(["first_day", "last_day", "weight_from_g", "weight_to_g", "feeding_level", "temperature_C",
+                      "ration_percent_body_weight", "ration_g_per_fish", f"ration_kg_per_cage_of_{setup.stocking}",
+                      "visited_in_training"])
+        for tb in range(grid.n_tbins):
+            first, last = tb * grid.dt, min((tb + 1) * grid.dt, cfg.horizon) - 1
+            if first >= cfg.horizon:
+                break
+            for wb in range(grid.n_wbins):
+                s = tb * grid.n_wbins + wb
+                action = int(result.policy[seed, s])
+                f = float(levels[action // cfg.n_temp])
+                T = temperatures[action % cfg.n_temp] if cfg.system == "tank" else water[min(first, len(water) - 1)]
+                low = grid.w_min + wb * grid.dw
+                top = wb == grid.n_wbins - 1
+                grams = ration_max * f * (low if top else low + grid.dw / 2)
+                out.writerow([int(days[first]), int(days[last]), f"{low:.2f}", "" if top else f"{low + grid.dw:.2f}",
+                              f"{f:.4f}", f"{float(T):.2f}", f"{100 * ration_max * f:.3f}", f"{grams:.4f}",
+                              f"{grams * setup.stocking / 1000:.4f}", int(bool(result.tried[seed, s].any()))])
+
+
 def baseline_summary(result: PointResult) -> dict:
     """{baseline: {metric: value, "objective", "seconds"}} of the baselines that ran.
 

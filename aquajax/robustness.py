@@ -67,14 +67,23 @@ def _table_policy(q: np.ndarray, cfg: env.EnvConfig, grid):
     return lambda plant: _score(evaluate.greedy_rollout(table, plant, cfg, grid))
 
 
-def _learnt_policy(q: np.ndarray, setup: config.Setup):
-    """A trained table's deployed policy (:func:`aquajax.policy.deployed` under ``setup.unvisited``)
-    acting on the weight measured each day."""
+def initial_table(setup: config.Setup) -> jax.Array:
+    """The (S, A) table a run's training started from without a warm start."""
     cfg, grid, agent = setup.static.env, setup.static.grid, setup.params.agent
-    q_initial = qlearning.initial_table(grid.n_states, cfg.n_actions, env.max_feed_actions(cfg), agent.q_init,
-                                        agent.q_init_max_feed)
-    actions = policy.deployed(jnp.asarray(q), q_initial, grid, setup.unvisited)
-    return lambda plant: _score(evaluate.policy_rollout(actions, plant, cfg, grid))
+    return qlearning.initial_table(grid.n_states, cfg.n_actions, env.max_feed_actions(cfg), agent.q_init,
+                                   agent.q_init_max_feed)
+
+
+def deployed_actions(q: np.ndarray, setup: config.Setup) -> jax.Array:
+    """A trained table's action in every state (S,): :func:`aquajax.policy.deployed` under
+    ``setup.unvisited``."""
+    return policy.deployed(jnp.asarray(q), initial_table(setup), setup.static.grid, setup.unvisited)
+
+
+def _learnt_policy(q: np.ndarray, setup: config.Setup):
+    """A trained table's deployed policy acting on the weight measured each day."""
+    actions = deployed_actions(q, setup)
+    return lambda plant: _score(evaluate.policy_rollout(actions, plant, setup.static.env, setup.static.grid))
 
 
 def policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options | None = None) -> dict:

@@ -61,7 +61,7 @@ def test_the_fine_dp_warm_start_is_its_values_on_the_table():
     solution = dp.solve_fine(p, s.env, w_grid)
     wbin, tbin = 3, 2  # the state (weight bin 3, time bin 2) by hand
     w, day = s.grid.w_min + s.grid.dw * (wbin + 0.5), tbin * s.grid.dt
-    w_next, r, _ = dp._all_actions(jnp.float32(w), jnp.int32(day), p, s.env)
+    w_next, r, _ = dp.all_actions(jnp.float32(w), jnp.int32(day), p, s.env)
     expected = r + jnp.interp(w_next, w_grid, solution.value[day + 1])
     np.testing.assert_allclose(params.q0[0, tbin * s.grid.n_wbins + wbin], expected, rtol=1e-5)
     fine = pipeline.evaluate_tables(setup, params, params.q0)[3]["mape"]

@@ -91,7 +91,7 @@ def table_model(
 def _assemble(params, config, grid, w, t) -> TableModel:
     """Step every sample (Tb, Wb, K) with every action and bin the outcomes."""
 
-    w_next, r, done = (jnp.moveaxis(x, -1, 2) for x in _all_actions(w, t, params, config))  # (Tb, Wb, A, K)
+    w_next, r, done = (jnp.moveaxis(x, -1, 2) for x in all_actions(w, t, params, config))  # (Tb, Wb, A, K)
     t_next = jnp.broadcast_to(t[:, :, None, :] + 1, w_next.shape)
     tb = jnp.arange(grid.n_tbins)[:, None, None, None]
     return TableModel(
@@ -193,7 +193,7 @@ def fine_grid(w_ref: Array, dw: float, low: float, high: float) -> Array:
     return lo + dw * jnp.arange(n, dtype=jnp.float32)
 
 
-def _all_actions(w: Array, t: Array, params: env.EnvParams, config: env.EnvConfig):
+def all_actions(w: Array, t: Array, params: env.EnvParams, config: env.EnvConfig):
     """(weight after the step, reward, episode over) of every action, each (..., A), at weights
     ``w`` on days ``t`` (broadcast against ``w``)."""
 
@@ -209,7 +209,7 @@ def solve_fine(params: env.EnvParams, config: env.EnvConfig, w_grid: Array) -> F
     """Backward induction over the culture period on ``w_grid`` (see the module docstring)."""
 
     def day(v_next: Array, t: Array):
-        w_next, r, _ = _all_actions(w_grid, t, params, config)
+        w_next, r, _ = all_actions(w_grid, t, params, config)
         q = r + jnp.interp(w_next, w_grid, v_next)
         v = jnp.max(q, axis=-1)
         return v, v
@@ -219,16 +219,20 @@ def solve_fine(params: env.EnvParams, config: env.EnvConfig, w_grid: Array) -> F
     return FineSolution(w_grid=w_grid, value=jnp.concatenate([values, last[None]]))
 
 
+def fine_action(solution: FineSolution, state: env.EnvState, params: env.EnvParams, config: env.EnvConfig) -> Array:
+    """The action (int32) greedy on the fine value function in ``state``: one-step look-ahead."""
+    w_next, r, _ = all_actions(state.w, state.t, params, config)
+    v_next = jnp.interp(w_next, solution.w_grid, solution.value[state.t + 1])
+    return jnp.argmax(r + v_next).astype(jnp.int32)
+
+
 def fine_rollout(solution: FineSolution, params: env.EnvParams, config: env.EnvConfig,
                  plant: env.EnvParams | None = None) -> Rollout:
     """Act greedily on the fine value function (one-step look-ahead at the measured weight)."""
     plant = params if plant is None else plant
 
     def decide(memory, state):
-        w_next, r, _ = _all_actions(state.w, state.t, params, config)
-        v_next = jnp.interp(w_next, solution.w_grid, solution.value[state.t + 1])
-        action = jnp.argmax(r + v_next).astype(jnp.int32)
-        f, T = env.controls(action, state, params, config)
+        f, T = env.controls(fine_action(solution, state, params, config), state, params, config)
         return memory, f, T
 
     rollout, _ = evaluate.control_rollout(decide, None, plant, config)
@@ -242,7 +246,7 @@ def fine_table(solution: FineSolution, params: env.EnvParams, config: env.EnvCon
     learner's table (``agent.q_init_from=fine_dp``)."""
     w = grid.w_min + grid.dw * (jnp.arange(grid.n_wbins, dtype=jnp.float32) + 0.5)  # (W,)
     t = jnp.minimum(jnp.arange(grid.n_tbins, dtype=jnp.int32) * grid.dt, config.horizon - 1)  # (Tb,)
-    w_next, r, _ = _all_actions(jnp.broadcast_to(w, (grid.n_tbins, grid.n_wbins)), t[:, None], params, config)
+    w_next, r, _ = all_actions(jnp.broadcast_to(w, (grid.n_tbins, grid.n_wbins)), t[:, None], params, config)
     v_next = jax.vmap(lambda wn, day: jnp.interp(wn, solution.w_grid, solution.value[day + 1]))(w_next, t)
     return (r + v_next).reshape(grid.n_states, config.n_actions)
 

@@ -1,0 +1,116 @@
+"""A trained table keeps learning from a farm's records, greedily, without exploring.
+
+The records (:mod:`aquajax.records`) weigh the fish now and then and log the ration every day. The
+days between two weighings become daily transitions of the table's MDP: the weight of each day is
+interpolated log-linearly between the weighings around it (constant relative growth, the model's
+shape between two close weighings), the day's ration becomes the feeding level it is at that
+weight, mapped to the nearest level of the table's grid (for tanks, the records' temperature to
+the nearest of the grid's temperatures, else the model's), and the reward is the env's for that
+day (:func:`aquajax.env.reward`). Each table then takes one Q-learning step per logged day, in
+the order of the days (:func:`aquajax.qlearning.td_error`: off-policy, so the farm's own rations
+teach it, whatever learner trained the table), with the run's ``agent.alpha`` and ``agent.gamma``
+(``online.alpha`` to change the step). No action is chosen here: nothing explores.
+
+Only daily decision steps (``env.step_days=1``) are supported.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from aquajax import config, discretise, env, qlearning, records
+
+Array = jax.Array
+
+
+class Logged(NamedTuple):
+    """The farm's days as transitions (N,) of the table's MDP."""
+
+    s: np.ndarray  # int, state of the day
+    a: np.ndarray  # int, the grid action nearest the day's ration (and temperature)
+    r: np.ndarray  # float, the env's reward
+    s_next: np.ndarray  # int, the next day's state
+    discount: np.ndarray  # float, 0 where the episode ends, else 1 (times gamma in the update)
+
+
+def daily_weights(rec: records.Records) -> np.ndarray:
+    """The weight (D,) g on each day of the records: the weighings, log-linear in between."""
+    at = np.flatnonzero(rec.weighed)
+    return np.exp(np.interp(np.arange(len(rec.day)), at, np.log(rec.weight[at])))
+
+
+def weighing_interval(rec: records.Records) -> int:
+    """Days between the last two weighings (the next weighing's distance by default)."""
+    days = rec.day[rec.weighed]
+    return int(days[-1] - days[-2])
+
+
+def transitions(setup: config.Setup, rec: records.Records, model: env.EnvParams) -> Logged:
+    """The records' days inside the culture period as transitions of ``setup``'s MDP."""
+    if float(np.asarray(model.step_days)) != 1.0:
+        raise ValueError(f"records: online learning needs daily decisions; this run's env.step_days="
+                         f"{float(np.asarray(model.step_days)):g}")
+    cfg, grid = setup.static.env, setup.static.grid
+    first = int(np.asarray(setup.reference.day)[0])
+    w = daily_weights(rec)
+    t = rec.day - first
+    keep = (t >= 0) & (t < cfg.horizon)
+    keep[-1] = False  # the last day has no next day
+    rows = np.flatnonzero(keep)
+    levels = np.asarray(model.feed_levels)
+    f = rec.feed_g[rows] / (float(model.growth.ration_max) * w[rows])
+    i_feed = np.abs(levels[None, :] - f[:, None]).argmin(axis=1)
+    i_temp = np.zeros(len(rows), int)
+    if cfg.system == "tank":
+        temps = np.asarray(model.temperatures)
+        T = rec.water["temperature"][rows] if "temperature" in rec.water else np.full(len(rows), float(temps[0]))
+        i_temp = np.abs(temps[None, :] - T[:, None]).argmin(axis=1)
+    a = i_feed * cfg.n_temp + i_temp
+    w_now, w_next, t_now = (jnp.asarray(x, jnp.float32) for x in (w[rows], w[rows + 1], t[rows]))
+    r, _ = env.reward(w_now, w_next, t_now.astype(jnp.int32), jnp.asarray(levels[i_feed], jnp.float32), model, cfg)
+    s = discretise.state_index(w_now, t_now.astype(jnp.int32), grid)
+    s_next = discretise.state_index(w_next, t_now.astype(jnp.int32) + 1, grid)
+    over = np.asarray(t[rows] + 1 >= cfg.horizon)
+    return Logged(s=np.asarray(s), a=a, r=np.asarray(r, float), s_next=np.asarray(s_next),
+                  discount=np.where(over, 0.0, 1.0))
+
+
+@jax.jit
+def update(q: Array, logged: Logged, alpha: Array, gamma: Array) -> Array:
+    """``q`` (S, A) after one Q-learning step per logged transition, in order."""
+    def one(q, tr):
+        s, a, r, s_next, discount = tr
+        error = qlearning.td_error(q[s], a, r, gamma * discount, q[s_next])
+        return q.at[s, a].add(alpha * error), None
+
+    if logged.s.shape[0] == 0:
+        return q
+    return jax.lax.scan(one, q, tuple(jnp.asarray(x) for x in logged))[0]
+
+
+def learn(setup: config.Setup, q_tables: np.ndarray, rec: records.Records, model: env.EnvParams,
+          alpha: float | None = None) -> tuple[np.ndarray, dict]:
+    """Every table (seeds, S, A) after learning from the records; and a summary."""
+    logged = transitions(setup, rec, model)
+    step = float(setup.params.agent.alpha) if alpha is None else alpha
+    if not 0 < step <= 1:
+        raise ValueError(f"online.alpha={step} must be in (0, 1]")
+    gamma = jnp.float32(setup.params.agent.gamma)
+    logged_j = Logged(*(jnp.asarray(x) for x in logged))
+    updated = np.stack([np.asarray(update(jnp.asarray(q), logged_j, jnp.float32(step), gamma)) for q in q_tables])
+    changed = [int(np.sum(u != q)) for u, q in zip(updated, np.asarray(q_tables), strict=True)]
+    return updated, {"records": rec.path, "transitions": int(len(logged.s)), "alpha": step,
+                     "gamma": float(gamma), "entries_changed": changed}
+
+
+def write(where: Path, q_tables: np.ndarray, summary: dict) -> None:
+    """``where/q_tables.npz`` (``q``: (seeds, S, A)) and ``where/online.json``."""
+    where.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(where / "q_tables.npz", q=q_tables)
+    (where / "online.json").write_text(json.dumps(summary, indent=2) + "\n")
