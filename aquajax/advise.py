@@ -152,8 +152,10 @@ def _table_note(q: np.ndarray, setup: config.Setup, state_index: int, action: in
 
 
 def advise(setup: config.Setup, q_tables: np.ndarray, model: env.EnvParams, day: int, weight: float,
-           next_days: int = 7, names: tuple[str, ...] | None = None, shield: Shield = Shield()) -> dict:
-    """The advice of every policy (``names``: a subset, default all) for fish of ``weight`` g on ``day``."""
+           next_days: int = 7, names: tuple[str, ...] | None = None, shield: Shield | None = None) -> dict:
+    """The advice of every policy (``names``: a subset, default all) for fish of ``weight`` g on
+    ``day`` (``shield`` default: :class:`Shield`())."""
+    shield = Shield() if shield is None else shield
     if not (np.isfinite(weight) and weight > 0):
         raise ValueError(f"weight={weight} must be a positive number of grams")
     if next_days < 1:

@@ -14,11 +14,11 @@ from aquajax import calibrate, forcing
 def simulated(params, days: int, level=0.8, every: int = 14, n_weighed: int = 0, cv: float = 0.2,
               seed: int = 0, w0: float = 5.0, temperature: float = 29.7) -> list[dict]:
     """Records of a simulated farm: fish grown by ``params`` (growth.GrowthParams) from ``w0`` g,
-    fed at feeding level ``level`` (a number, or one per day (days,)) in constant water, weighed on day 1, every ``every``
-    days and on the last day; with ``n_weighed`` > 0 each weighing is the mean of that many fish
-    whose weights scatter around the model's with coefficient of variation ``cv`` (NumPy seed
-    ``seed``), with their standard deviation; else the model's weight itself. Rows as
-    :func:`aquajax.records.write` takes."""
+    fed at feeding level ``level`` (a number, or one per day (days,)) in constant water, weighed
+    on day 1, every ``every`` days and on the last day; with ``n_weighed`` > 0 each weighing is
+    the mean of that many fish whose weights scatter around the model's with coefficient of
+    variation ``cv`` (NumPy seed ``seed``), with their standard deviation; else the model's weight
+    itself. Rows as :func:`aquajax.records.write` takes."""
     steps = days - 1
     data = calibrate.Data(feed_g=np.zeros(steps, np.float32), T=np.full(steps, temperature, np.float32),
                           DO=np.full(steps, forcing.DEFAULT_DO, np.float32), UIA=np.zeros(steps, np.float32),
