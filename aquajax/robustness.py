@@ -1,6 +1,6 @@
 """Every policy of a finished run on thousands of disturbed cages (or tanks): distributions, not one run.
 
-    aquajax-robustness RUN_DIR disturbance=all cages=4096 seed=0
+    aquajax-robustness RUN_DIR disturbance=all cages=4096 seed=0 [forcing=WATER.csv]
 
 The policies are those of the run: each seed's Q-table, deploying what the run
 deploys (``evaluate.unvisited``, or ``unvisited=argmax|nearest`` here: the rule for
@@ -19,7 +19,10 @@ the first ``mpc_cages`` of them (default 32; its cost is printed).
 Writes ``RUN_DIR/robustness/<scenario>/robustness.json`` (per policy: mean,
 std and the 5/25/50/75/95 % percentiles of MAPE, final weight, total feed and
 FCR, and the share of cages whose final weight is within 5 % of the target)
-and ``robustness.png``, and prints a one-screen table.
+and ``robustness.png``, and prints a one-screen table. With ``forcing=WATER.csv`` (a measured
+temperature and oxygen record, the CSV of ``system.forcing_path``) the cages live in that water,
+the scenario's disturbances on top (``disturbance=none``: the record alone), and the results go to
+``RUN_DIR/robustness/<scenario>+<record's name>/``.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import config, disturbance, env, evaluate, metrics, policy, qlearning
+from aquajax import config, disturbance, env, evaluate, forcing, metrics, policy, qlearning
 from aquajax.baselines import control, dp, farm, feedback, inverse, suite
 
 PERCENTILES = (5, 25, 50, 75, 95)
@@ -153,11 +156,13 @@ def _baseline_policies(found: dict, nominal: env.EnvParams, cfg: env.EnvConfig, 
 
 def evaluate_policies(
     setup: config.Setup, fns: dict, scenario: disturbance.Scenario, cages: int, seed: int, mpc_cages: int = 32,
+    water: forcing.Forcing | None = None,
 ) -> tuple[dict[str, Outcome], env.EnvParams]:
     """Roll every policy of ``fns`` (from :func:`policies`) out on ``cages`` systems disturbed by
-    ``scenario`` (drawn from ``seed``); MPC on the first ``mpc_cages`` of them."""
-    plants = disturbance.draw(jax.random.PRNGKey(seed), setup.params.env, scenario, cages,
-                              setup.static.env.system)
+    ``scenario`` (drawn from ``seed``), in the run's water or ``water`` (a measured record, the
+    disturbance on top of it); MPC on the first ``mpc_cages`` of them."""
+    base = setup.params.env if water is None else setup.params.env._replace(forcing=water)
+    plants = disturbance.draw(jax.random.PRNGKey(seed), base, scenario, cages, setup.static.env.system)
     out = {}
     for name, fn in fns.items():
         if name == "mpc" and mpc_cages == 0:
@@ -218,19 +223,34 @@ def figure(outcomes: dict[str, Outcome], scenario: str, target: float | None = N
     return fig
 
 
-def load_run(run_dir: Path) -> tuple[config.Setup, np.ndarray]:
-    """The setup and trained tables of a finished run directory (or one grid point's directory)."""
+def _run_config(run_dir: Path) -> dict:
+    """The resolved configuration of a finished run directory (or one grid point's), its grid removed."""
     from omegaconf import OmegaConf
 
-    run_dir = Path(run_dir)
     tables = run_dir / "q_tables.npz"
     hydra_dir = next((d / ".hydra" for d in (run_dir, run_dir.parent) if (d / ".hydra" / "config.yaml").is_file()),
                      None)
     if not tables.is_file() or hydra_dir is None:
         raise ValueError(f"{run_dir} is not a finished aquajax run directory (needs q_tables.npz and .hydra/)")
     cfg = OmegaConf.to_container(OmegaConf.load(hydra_dir / "config.yaml"), resolve=True)
-    point = json.loads((run_dir / "metrics.json").read_text()).get("point") or {}
     cfg["grid"] = {}
+    return cfg
+
+
+def measured_water(run_dir: Path, path: str) -> forcing.Forcing:
+    """The water of the record at ``path`` over the run's culture period, read and checked as
+    ``system.forcing_path`` is (a tank's temperature stays its action)."""
+    cfg = _run_config(Path(run_dir))
+    cfg["system"]["forcing_path"] = str(Path(path).resolve())
+    return config.resolve(cfg).params.env.forcing
+
+
+def load_run(run_dir: Path) -> tuple[config.Setup, np.ndarray]:
+    """The setup and trained tables of a finished run directory (or one grid point's directory)."""
+    run_dir = Path(run_dir)
+    cfg = _run_config(run_dir)
+    tables = run_dir / "q_tables.npz"
+    point = json.loads((run_dir / "metrics.json").read_text()).get("point") or {}
     setup = config.resolve(cfg)
     setup = setup._replace(params=config.apply_point(setup.params, point))
     with np.load(tables) as data:
@@ -238,11 +258,15 @@ def load_run(run_dir: Path) -> tuple[config.Setup, np.ndarray]:
 
 
 def run(run_dir: Path, scenario_name: str, overrides: dict, cages: int, seed: int, mpc_cages: int,
-        unvisited: str | None = None) -> Path:
+        unvisited: str | None = None, forcing_path: str | None = None) -> Path:
     """Evaluate a run's policies under a scenario; write robustness.json and .png; return the directory.
 
     ``unvisited``: the rule the tables deploy where training never went (:data:`aquajax.policy.RULES`);
-    None: the run's ``evaluate.unvisited``."""
+    None: the run's ``evaluate.unvisited``. ``forcing_path``: a measured water record (the CSV of
+    ``system.forcing_path``) the cages live in instead of the run's water, the scenario on top
+    (``disturbance=none``: the record alone); the policies stay those of the run's nominal model.
+    The results go to ``robustness/<scenario>`` (``robustness/<scenario>+<record's name>`` with a
+    record)."""
     if scenario_name not in disturbance.NAMES:
         raise ValueError(f"unknown disturbance {scenario_name!r}; allowed: {list(disturbance.NAMES)}")
     if cages < 1 or mpc_cages < 0:
@@ -251,18 +275,20 @@ def run(run_dir: Path, scenario_name: str, overrides: dict, cages: int, seed: in
     if unvisited is not None and unvisited not in policy.RULES:
         raise ValueError(f"unvisited={unvisited!r} is unknown; allowed: {list(policy.RULES)}")
     setup, q = load_run(run_dir)
+    water = None if forcing_path is None else measured_water(run_dir, forcing_path)
     setup = setup if unvisited is None else setup._replace(unvisited=unvisited)
     config.check_warm_start(setup, "unvisited")  # a warm-started table deploys its argmax
     if mpc_cages == 0:
         setup = setup._replace(baselines=setup.baselines._replace(
             names=tuple(n for n in setup.baselines.names if n != "mpc")))
-    outcomes, _ = evaluate_policies(setup, policies(setup, q), scenario, cages, seed, mpc_cages)
+    outcomes, _ = evaluate_policies(setup, policies(setup, q), scenario, cages, seed, mpc_cages, water)
     target = float(np.asarray(setup.params.env.w_ref)[setup.static.env.horizon])
     rows = {name: summarise(o, target) for name, o in outcomes.items()}
-    where = Path(run_dir) / "robustness" / scenario_name
+    label = scenario_name if forcing_path is None else f"{scenario_name}+{Path(forcing_path).stem}"
+    where = Path(run_dir) / "robustness" / label
     where.mkdir(parents=True, exist_ok=True)
-    payload = {"scenario": scenario._asdict(), "cages": cages, "seed": seed, "target_final_weight": target,
-               "unvisited": setup.unvisited, "policies": rows}
+    payload = {"scenario": scenario._asdict(), "forcing": forcing_path, "cages": cages, "seed": seed,
+               "target_final_weight": target, "unvisited": setup.unvisited, "policies": rows}
     (where / "robustness.json").write_text(json.dumps(payload, indent=2) + "\n")
     import matplotlib
 
@@ -270,7 +296,7 @@ def run(run_dir: Path, scenario_name: str, overrides: dict, cages: int, seed: in
     from aquajax import plots
 
     plots.save(figure(outcomes, scenario_name, target), where / "robustness.png")
-    print(table(rows, scenario_name))
+    print(table(rows, label))
     print(f"[aquajax] wrote {where / 'robustness.json'} and robustness.png")
     return where
 
@@ -283,9 +309,10 @@ def _parse(argv: list[str] | None):
                "override a scenario's value with disturbance.<field>=value (see conf/disturbance/).")
     parser.add_argument("run_dir", type=Path, help="a finished aquajax-train run directory (or a point_NNN/ of a grid)")
     parser.add_argument("settings", nargs="*", help="disturbance=NAME cages=N seed=S mpc_cages=M "
-                        "unvisited=nearest|argmax disturbance.FIELD=V")
+                        "unvisited=nearest|argmax forcing=WATER.csv disturbance.FIELD=V")
     args = parser.parse_args(argv)
-    opts = {"disturbance": "all", "cages": "4096", "seed": "0", "mpc_cages": "32", "unvisited": None}
+    opts = {"disturbance": "all", "cages": "4096", "seed": "0", "mpc_cages": "32", "unvisited": None,
+            "forcing": None}
     fields = {}
     for item in args.settings:
         key, sep, value = item.partition("=")
@@ -301,13 +328,14 @@ def _parse(argv: list[str] | None):
         numbers = {k: int(opts[k]) for k in ("cages", "seed", "mpc_cages")}
     except ValueError as err:
         raise ValueError(f"cages, seed and mpc_cages must be whole numbers ({err})") from None
-    return args.run_dir, opts["disturbance"], fields, dict(numbers, unvisited=opts["unvisited"])
+    return args.run_dir, opts["disturbance"], fields, dict(numbers, unvisited=opts["unvisited"],
+                                                           forcing=opts["forcing"])
 
 
 def main(argv: list[str] | None = None) -> None:
     try:
         run_dir, name, fields, n = _parse(argv)
-        run(run_dir, name, fields, n["cages"], n["seed"], n["mpc_cages"], n["unvisited"])
+        run(run_dir, name, fields, n["cages"], n["seed"], n["mpc_cages"], n["unvisited"], n["forcing"])
     except ValueError as err:
         print(f"aquajax-robustness: error: {err}", file=sys.stderr)
         sys.exit(2)

@@ -1,5 +1,6 @@
-"""Daily advice from a run: the tables' own actions, the shield's band, the farm-readable policy.csv,
-and tables that keep learning from a farm's records."""
+"""The farm loop on a run: daily advice (the tables' own actions, the shield's band), the
+farm-readable policy.csv, tables that keep learning from a farm's records, and every policy in a
+measured water record."""
 
 import csv
 
@@ -148,3 +149,24 @@ def test_the_command_learns_from_records_and_writes_its_advice(run_dir, tmp_path
     shown = capsys.readouterr().out
     assert "q_seed0" in shown and "inverse" in shown and "tables updated from 29 logged days" in shown
     assert (run_dir / "online" / "q_tables.npz").is_file() and (run_dir / "advice.json").is_file()
+
+
+def test_every_policy_in_a_measured_water_record(run_dir, tmp_path):
+    """The run's own water as a record reproduces the nominal rollouts; a cooler record changes them."""
+    setup, q = robustness.load_run(run_dir)
+    fns = robustness.policies(setup, q, setup.baselines)
+    none = robustness.config.scenario("none", {})
+    same = tmp_path / "same.csv"
+    same.write_text("day,temperature,DO\n1,29.7,5\n57,29.7,5\n")
+    cool = tmp_path / "cool.csv"
+    cool.write_text("day,temperature,DO\n1,28.0,5\n57,28.5,2\n")
+    nominal, _ = robustness.evaluate_policies(setup, fns, none, cages=2, seed=0)
+    recorded, _ = robustness.evaluate_policies(setup, fns, none, cages=2, seed=0,
+                                               water=robustness.measured_water(run_dir, str(same)))
+    cooler, _ = robustness.evaluate_policies(setup, fns, none, cages=2, seed=0,
+                                             water=robustness.measured_water(run_dir, str(cool)))
+    for name in nominal:
+        np.testing.assert_array_equal(recorded[name].metrics["final_weight"], nominal[name].metrics["final_weight"])
+        assert np.all(cooler[name].metrics["final_weight"] != nominal[name].metrics["final_weight"]), name
+    with pytest.raises(ValueError, match="does not exist"):
+        robustness.measured_water(run_dir, str(tmp_path / "none.csv"))
