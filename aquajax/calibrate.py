@@ -16,8 +16,9 @@ records give it, else 1 with the residual variance estimated from the fit (``SSR
 Standard errors come from the Gauss-Newton Hessian ``J^T J`` at the optimum (log scale: a
 coefficient's 95 % interval is ``exp(log c +- 1.96 se)``). A coefficient is reported as not
 identifiable (``value`` null, the reason given, the fitted number kept as ``used``) when the
-Hessian has a flat direction (eigenvalue ratio under :data:`FLAT_RATIO`) that it loads on, or when
-its correlation with another fitted coefficient reaches :data:`CORRELATED`.
+Hessian has a flat direction (eigenvalue ratio under :data:`FLAT_RATIO`) that it loads on, when
+its correlation with another fitted coefficient reaches :data:`CORRELATED`, when the fit ends at
+its bound, or when its log-scale standard error exceeds :data:`LOOSE_SE`.
 
 Outputs in ``out``: ``calibration.json`` (values, standard errors, intervals, correlations,
 residuals per weighing, RMSE) and ``fit.png`` (records, fitted and preset trajectories). Every
@@ -46,6 +47,7 @@ FITTABLE = ("h", "kmin", "m", "n", "b", "a", "rho", "j", "kappa", "Topt", "Tmin"
 METHODS = ("lbfgs", "adam")
 FLAT_RATIO = 1e-8  # smallest / largest eigenvalue of J^T J below which a direction counts as flat
 CORRELATED = 0.99  # |correlation| from which two fitted coefficients are not separately identifiable
+LOOSE_SE = 1.0  # log-scale standard error above which (a 95 % interval over a factor 50) a value is not identified
 Z95 = 1.959964  # two-sided 95 % normal quantile
 # The fit has converged once the loss (float32) has not fallen by STALL_RELATIVE of itself for
 # STALL_STEPS iterations: its gradient does not reach a tolerance near zero at float32 precision.
@@ -231,25 +233,56 @@ def uncertainty(names, base, data, log_values, known_scale: bool) -> dict:
             "unidentified": unidentified, "dof": dof, "variance": variance}
 
 
+def _assessed(names, base, data, options: Options, known_scale: bool):
+    """(fit, uncertainty, name -> (reason it is not identified, or None; whether at its bound))."""
+    result = fit(names, base, data, options)
+    spread = uncertainty(names, base, data, result.log_values, known_scale)
+    verdicts = {}
+    for i, name in enumerate(names):
+        se, reason = spread["se"][i], spread["unidentified"].get(name)
+        at_bound = abs(result.log_values[i] - math.log(getattr(base, name))) > math.log(options.bounds) * 0.999
+        if reason is None and not math.isfinite(se):
+            reason = "no residual degrees of freedom to estimate the error from (give n_weighed and weight_sd)"
+        elif reason is None and at_bound:
+            reason = f"the fit ends at its bound (preset x or / bounds={options.bounds:g}): the records do not hold it"
+        elif reason is None and se > LOOSE_SE:
+            reason = (f"its 95 % interval spans a factor {math.exp(2 * Z95 * se):.3g}: the records barely "
+                      f"constrain it")
+        verdicts[name] = (reason, at_bound)
+    return result, spread, verdicts
+
+
 def calibrate(path: str | Path, options: Options | None = None) -> dict:
     """Fit the model to the records at ``path`` (``options`` default: :class:`Options`()); the
-    content of ``calibration.json``."""
+    content of ``calibration.json``.
+
+    A coefficient the records barely constrain or push to a bound is held at its preset value and
+    the others are fitted again without it (``used`` is then the preset's); coefficients the
+    records fix only together (a flat direction, a correlation near 1) keep their joint fit, which
+    reproduces the records."""
     options = Options() if options is None else options
     check(options)
     rec = records.load(path, options.max_gap)
     base = growth.preset(options.preset)
     data = data_of(rec, options)
     known_scale = not np.isnan(rec.weight_se[np.flatnonzero(rec.weighed)[1:]]).all()
-    result = fit(options.fit, base, data, options)
-    spread = uncertainty(options.fit, base, data, result.log_values, known_scale)
-    fitted = with_coefficients(base, options.fit, jnp.asarray(result.log_values))
+    result, spread, verdicts = _assessed(options.fit, base, data, options, known_scale)
+    held = tuple(n for n, (reason, bound) in verdicts.items()
+                 if reason and (bound or reason.startswith("its 95 % interval")))
+    names = options.fit
+    if held and len(held) < len(names):
+        names = tuple(n for n in options.fit if n not in held)
+        first = verdicts
+        result, spread, verdicts = _assessed(names, base, data, options, known_scale)
+        verdicts.update({n: (first[n][0] + "; held at its preset value, the others fitted without it", first[n][1])
+                         for n in held})
+    fitted = with_coefficients(base, names, jnp.asarray(result.log_values))
     coefficients = {}
-    for i, name in enumerate(options.fit):
-        value, se = float(math.exp(result.log_values[i])), spread["se"][i]
-        reason = spread["unidentified"].get(name)
-        if reason is None and not math.isfinite(se):
-            reason = "no residual degrees of freedom to estimate the error from (give n_weighed and weight_sd)"
-        at_bound = abs(result.log_values[i] - math.log(getattr(base, name))) > math.log(options.bounds) * 0.999
+    for name in options.fit:
+        reason, at_bound = verdicts[name]
+        i = names.index(name) if name in names else None
+        value = float(getattr(fitted, name))
+        se = spread["se"][i] if i is not None else math.nan
         coefficients[name] = {
             "value": None if reason else value, "used": value, "preset": float(getattr(base, name)),
             "se": None if reason else value * se,
@@ -258,17 +291,17 @@ def calibrate(path: str | Path, options: Options | None = None) -> dict:
     model = np.asarray(trajectory(fitted, data), float)
     preset_model = np.asarray(trajectory(base, data), float)
     weighed = np.flatnonzero(rec.weighed)
-    se = [None if np.isnan(x) else float(x) for x in rec.weight_se]
+    se_g = [None if np.isnan(x) else float(x) for x in rec.weight_se]
     rows = [{"day": int(rec.day[i]), "observed_g": float(rec.weight[i]), "fitted_g": float(model[i]),
-             "preset_g": float(preset_model[i]), "se_g": se[i], "residual_g": float(model[i] - rec.weight[i])}
+             "preset_g": float(preset_model[i]), "se_g": se_g[i], "residual_g": float(model[i] - rec.weight[i])}
             for i in weighed]
     errors = np.array([row["residual_g"] for row in rows[1:]])
-    return {"records": str(path), "preset": options.preset, "fit": list(options.fit), "method": options.method,
-            "bounds": options.bounds, "coefficients": coefficients,
-            "correlation": {"names": list(options.fit), "matrix": spread["correlation"]},
+    log_errors = np.log(model[weighed[1:]]) - np.log(rec.weight[weighed[1:]])
+    return {"records": str(path), "preset": options.preset, "fit": list(options.fit), "fitted_jointly": list(names),
+            "method": options.method, "bounds": options.bounds, "coefficients": coefficients,
+            "correlation": {"names": list(names), "matrix": spread["correlation"]},
             "weighings": rows, "rmse_g": float(np.sqrt(np.mean(errors ** 2))),
-            "rmse_log": float(np.sqrt(np.mean(np.asarray(residuals(jnp.asarray(result.log_values), options.fit, base,
-                                                                     data)) ** 2 * np.asarray(data.scale) ** 2))),
+            "rmse_log": float(np.sqrt(np.mean(log_errors ** 2))),
             "dof": spread["dof"], "loss": result.loss, "iterations": result.iterations,
             "converged": result.converged, "days": [int(rec.day[0]), int(rec.day[-1])],
             "trajectory": {"day": rec.day.tolist(), "fitted_g": model.tolist(), "preset_g": preset_model.tolist()}}
@@ -367,7 +400,7 @@ def main(argv: list[str] | None = None) -> None:
             print(f"[aquajax] {name} = {c['value']:.5g} (95 % interval {low:.5g}-{high:.5g}; preset {c['preset']:.5g})"
                   f"{'  at its bound' if c['at_bound'] else ''}")
         else:
-            print(f"[aquajax] {name}: not identifiable: {c['reason']} (fitted {c['used']:.5g}, kept in the model)")
+            print(f"[aquajax] {name}: not identifiable: {c['reason']} (the model uses {c['used']:.5g})")
     print(f"[aquajax] RMSE {result['rmse_g']:.3f} g over {len(result['weighings']) - 1} weighings; "
           f"{'converged' if result['converged'] else 'not converged'} in {result['iterations']} iterations")
     print(f"[aquajax] outputs in {out}; use the model with growth.calibration={out / 'calibration.json'}")

@@ -46,9 +46,9 @@ def daily_weights(rec: records.Records) -> np.ndarray:
 
 
 def weighing_interval(rec: records.Records) -> int:
-    """Days between the last two weighings (the next weighing's distance by default)."""
-    days = rec.day[rec.weighed]
-    return int(days[-1] - days[-2])
+    """The records' usual days between two weighings (their median; the next weighing's distance
+    by default)."""
+    return int(round(float(np.median(np.diff(rec.day[rec.weighed])))))
 
 
 def transitions(setup: config.Setup, rec: records.Records, model: env.EnvParams) -> Logged:

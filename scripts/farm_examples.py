@@ -4,7 +4,7 @@
 
 - ``farm_records.csv``: 150 days of a simulated cage whose fish grow by other coefficients than
   the ``thailand`` preset's (h 0.72, kmin 0.0015), fed as farms do, a feeding level falling from
-  1.0 to 0.45 as they grow, 50 fish weighed every 7 days (weights scattered with a coefficient of
+  0.55 to 0.35 as they grow, 50 fish weighed every 7 days (weights scattered with a coefficient of
   variation of 0.15, seed 0).
 - ``farm_water.csv``: a year of weekly water readings (a seasonal temperature around 29 C, DO
   dipping in the warm weeks), the format of ``system.forcing_path``.
@@ -23,7 +23,7 @@ def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     truth = growth.preset("thailand", h=0.72, kmin=0.0015)
     records.write(OUT / "farm_records.csv",
-                  farmsim.simulated(truth, days=150, level=np.linspace(1.0, 0.45, 150), every=7, n_weighed=50,
+                  farmsim.simulated(truth, days=150, level=np.linspace(0.55, 0.35, 150), every=7, n_weighed=50,
                                     cv=0.15, seed=0))
     days = np.arange(1, 337, 7)
     season = np.sin(2 * np.pi * (days - 60) / 365)

@@ -34,16 +34,30 @@ def test_adam_gets_there_too(tmp_path):
 
 
 def test_intervals_from_sampled_weighings_cover_the_truth_in_most_seeds(tmp_path):
-    """30 fish weighed every 14 days, weights scattered with a CV of 0.2: the 95 % intervals cover
-    the true h and kmin in at least 16 of 20 seeds each (the share a 95 % interval should give,
-    less the binomial spread: P(X < 16) = 1.6 % for X ~ Bin(20, 0.95))."""
+    """300 days fed from level 0.9 down to 0.3, 200 fish weighed every week (weights scattered with
+    a CV of 0.1): in each of 20 seeds both coefficients are identified, and each one's 95 % interval
+    covers the truth in at least 16 of the 20 (the share a 95 % interval should give, less the
+    binomial spread: P(X < 16) = 1.6 % for X ~ Bin(20, 0.95); measured on 2026-12-18: h 20, kmin 19)."""
     covered = {name: 0 for name in TRUE}
     for seed in range(20):
-        result = calibrate.calibrate(_records(tmp_path, n_weighed=30, cv=0.2, seed=seed))
+        path = _records(tmp_path, days=300, level=np.linspace(0.9, 0.3, 300), every=7, n_weighed=200, cv=0.1,
+                        seed=seed)
+        result = calibrate.calibrate(path)
         for name, truth in TRUE.items():
-            low, high = result["coefficients"][name]["ci95"]
-            covered[name] += low <= truth <= high
+            c = result["coefficients"][name]
+            assert c["identifiable"], (seed, name, c["reason"])
+            covered[name] += c["ci95"][0] <= truth <= c["ci95"][1]
     assert min(covered.values()) >= 16, covered
+
+
+def test_a_coefficient_the_weighings_barely_constrain_is_held_at_its_preset(tmp_path):
+    """30 fish with a CV of 0.2 every 14 days at one feeding level: kmin is left open by the noise;
+    it is reported, held at the preset, and h fitted alone."""
+    path = _records(tmp_path, n_weighed=30, cv=0.2, every=14, seed=1)
+    c = calibrate.calibrate(path)["coefficients"]
+    assert not c["kmin"]["identifiable"] and "held at its preset value" in c["kmin"]["reason"]
+    assert c["kmin"]["used"] == pytest.approx(growth.PRESETS["thailand"]["kmin"])
+    assert c["h"]["identifiable"] and c["h"]["ci95"][0] < c["h"]["value"] < c["h"]["ci95"][1]
 
 
 def test_a_flat_direction_is_reported_not_given_as_a_number(tmp_path):
