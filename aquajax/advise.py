@@ -9,7 +9,8 @@ the day's weight: the DP and searched tables, the fine DP, MPC re-planned from t
 weighing-driven feeding chart ``feedback`` and the one-step inverses) it gives today's feeding
 level, the ration in g per fish and kg per cage of ``system.stocking`` fish, the temperature
 (tanks), and the weight the model predicts at the next weighing (``next`` days on, the policy
-acting every day on the predicted weight). The model is the run's, or the calibrated one
+acting every day on the predicted weight; for a shielded table, the advised level held, as the
+shield checks it). The model is the run's, or the calibrated one
 (``growth.calibration``): MPC, the fine DP, the DP tables, the inverses and every prediction
 use it; the trained tables stay as trained.
 
@@ -178,16 +179,18 @@ def advise(setup: config.Setup, q_tables: np.ndarray, model: env.EnvParams, day:
     for name in chosen:
         decide = deciders[name]
         f, T = decide(state)
-        note, acted = "", None
+        note, acted, then = "", None, decide
         if name.startswith("q_seed"):
             i = int(name[6:])
             s = int(discretise.state_index(state.w, state.t, grid))
             action = int(robustness.deployed_actions(q_tables[i], setup)[s])
-            note = _table_note(q_tables[i], setup, s, action, weight)
             if shield.on:
-                f, T, acted = _shielded(setup, q_tables[i], state, action, deciders[shield.fallback], model, steps,
-                                        target, shield.band)
-        w_next = float(jax.jit(predicted, static_argnums=(3, 5, 6))(state, f, T, decide, model, cfg, steps))
+                f, T, acted, action = _shielded(setup, q_tables[i], state, action, deciders[shield.fallback], model,
+                                                steps, target, shield.band)
+                then = _held(f, T)  # what the shield checks: the advised level until the next weighing
+            note = "the fallback's action" if acted == "fallback" else _table_note(q_tables[i], setup, s, action,
+                                                                                    weight)
+        w_next = float(jax.jit(predicted, static_argnums=(3, 5, 6))(state, f, T, then, model, cfg, steps))
         grams = float(growth.daily_ration(weight, f, model.growth))
         out[name] = {"feeding_level": float(f), "temperature_C": float(T), "ration_g_per_fish": grams,
                      "ration_kg_per_cage": grams * setup.stocking / 1000.0, "percent_body_weight": 100 * grams / weight,
@@ -198,28 +201,34 @@ def advise(setup: config.Setup, q_tables: np.ndarray, model: env.EnvParams, day:
 
 
 def _shielded(setup, q, state, action, fallback, model, steps, target, band):
-    """(f, T, what the shield did: None, "restricted" or "fallback") for a table's ``action``: the
+    """(f, T, what the shield did: None, "restricted" or "fallback", the table's action advised or
+    None) for a table's ``action``: the
     actions allowed are those whose level, held until the next weighing, brings the model's fish
     within ``band`` of ``target``."""
     cfg = setup.static.env
     levels = jnp.arange(cfg.n_actions, dtype=jnp.int32)
 
-    def outcome(a):  # the action's level (and temperature) held until the next weighing
+    def outcome(a):
         f, T = env.controls(a, state, model, cfg)
-        return predicted(state, f, T, lambda _: (f, T), model, cfg, steps)
+        return predicted(state, f, T, _held(f, T), model, cfg, steps)
 
     w_next = np.asarray(jax.jit(jax.vmap(outcome))(levels))
     inside = np.abs(w_next - target) <= band * target
     if inside[action]:
         f, T = env.controls(jnp.int32(action), state, model, cfg)
-        return f, T, None
+        return f, T, None, action
     if inside.any():
         row = np.asarray(q)[int(discretise.state_index(state.w, state.t, setup.static.grid))]
         best = int(np.flatnonzero(inside)[np.argmax(row[inside])])
         f, T = env.controls(jnp.int32(best), state, model, cfg)
-        return f, T, "restricted"
+        return f, T, "restricted", best
     f, T = fallback(state)
-    return f, T, "fallback"
+    return f, T, "fallback", None
+
+
+def _held(f, T):
+    """A rule that keeps the level ``f`` and temperature ``T``: a held action."""
+    return lambda _: (f, T)
 
 
 def table(advice: dict) -> str:
