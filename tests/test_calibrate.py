@@ -33,6 +33,7 @@ def test_adam_gets_there_too(tmp_path):
         assert abs(result["coefficients"][name]["value"] / truth - 1) < 1e-2
 
 
+@pytest.mark.slow  # a science check, 20 fits of 300 days: make test-all
 def test_intervals_from_sampled_weighings_cover_the_truth_in_most_seeds(tmp_path):
     """300 days fed from level 0.9 down to 0.3, 200 fish weighed every week (weights scattered with
     a CV of 0.1): in each of 20 seeds both coefficients are identified, and each one's 95 % interval

@@ -12,6 +12,8 @@ from omegaconf import OmegaConf
 
 from aquajax import advise, cli, config, discretise, env, farmsim, growth, online, records, robustness
 
+pytestmark = pytest.mark.xdist_group("farm_run")  # one worker trains the module's run (make test: --dist loadgroup)
+
 TINY = ["reference.last_day=57", "discretise.w_max=80", "train.episodes=200", "train.seeds=2", "train.chunk=100",
         "output.progress=false", "baselines=[inverse]", "output.figures=false"]
 
@@ -151,6 +153,7 @@ def test_the_command_learns_from_records_and_writes_its_advice(run_dir, tmp_path
     assert (run_dir / "online" / "q_tables.npz").is_file() and (run_dir / "advice.json").is_file()
 
 
+@pytest.mark.slow  # three waters, each policy compiled for each: make test-all
 def test_every_policy_in_a_measured_water_record(run_dir, tmp_path):
     """The run's own water as a record reproduces the nominal rollouts; a cooler record changes them."""
     setup, q = robustness.load_run(run_dir)
