@@ -136,7 +136,7 @@ def _plain_value_iteration(model: dp.TableModel, gamma, n_wbins, sweeps=2000):
     return q
 
 
-@pytest.mark.parametrize("gamma", [1.0, 0.8])
+@pytest.mark.parametrize("gamma", [pytest.param(1.0, marks=pytest.mark.slow), 0.8])  # 1.0: 14 s
 def test_table_dp_solves_the_sampled_mdp(gamma):
     params, cfg, grid, g = _table_setup(gamma=gamma)
     model = dp.table_model(params, cfg, grid, weights_per_bin=4)
@@ -148,6 +148,7 @@ def test_table_dp_solves_the_sampled_mdp(gamma):
     np.testing.assert_allclose(np.asarray(solution.q), plain.reshape(solution.q.shape), rtol=1e-5, atol=1e-4)
 
 
+@pytest.mark.slow  # 19 s: make test-all
 def test_dp_value_bounds_every_table_policy():
     params, cfg, grid, g = _table_setup()
     model = dp.table_model(params, cfg, grid, weights_per_bin=4)

@@ -51,6 +51,7 @@ def test_intervals_from_sampled_weighings_cover_the_truth_in_most_seeds(tmp_path
     assert min(covered.values()) >= 16, covered
 
 
+@pytest.mark.slow  # 15 s: make test-all
 def test_a_coefficient_the_weighings_barely_constrain_is_held_at_its_preset(tmp_path):
     """30 fish with a CV of 0.2 every 14 days at one feeding level: kmin is left open by the noise;
     it is reported, held at the preset, and h fitted alone."""

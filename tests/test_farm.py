@@ -12,8 +12,6 @@ from omegaconf import OmegaConf
 
 from aquajax import advise, cli, config, discretise, env, farmsim, growth, online, records, robustness
 
-pytestmark = pytest.mark.xdist_group("farm_run")  # one worker trains the module's run (make test: --dist loadgroup)
-
 TINY = ["reference.last_day=57", "discretise.w_max=80", "train.episodes=200", "train.seeds=2", "train.chunk=100",
         "output.progress=false", "baselines=[inverse]", "output.figures=false"]
 
@@ -77,6 +75,7 @@ def _held_predictions(model, cfg, t, weight, steps):
     return np.asarray(jax.jit(jax.vmap(held))(jnp.arange(cfg.n_actions, dtype=jnp.int32)))
 
 
+@pytest.mark.slow  # 19 s (each action predicted at five states): make test-all
 def test_the_shield_keeps_the_advice_in_the_band_whenever_an_action_is(run_dir):
     setup, q = robustness.load_run(run_dir)
     model, cfg, ref = _model(setup), setup.static.env, setup.reference

@@ -326,8 +326,8 @@ def test_learners_reduce_to_q_learning_bit_for_bit():
         np.testing.assert_array_equal(np.asarray(state.episode)[equal], episodes[equal])
 
 
-@pytest.mark.parametrize("name", ["q_lambda", "double_q", "expected_sarsa",
-                                  pytest.param("dyna_q", marks=pytest.mark.slow)])  # dyna_q: 26 s of CPU
+@pytest.mark.parametrize("name", ["q_lambda", pytest.param("double_q", marks=pytest.mark.slow), "expected_sarsa",
+                                  pytest.param("dyna_q", marks=pytest.mark.slow)])  # double_q 18 s, dyna_q 26 s
 def test_each_learner_resumes_and_splits_bit_for_bit(name):
     """run_chunk twice, its state through the host between (as a checkpoint), equals train's two
     chunks; every leaf of the learner's state has the run axis second, so the batch split in halves

@@ -34,6 +34,7 @@ def test_a_dp_warm_start_begins_at_the_table_dp_and_deploys_its_policy():
     np.testing.assert_allclose(scores["mape"], baselines["dp"].metrics["mape"][0], rtol=1e-5)
 
 
+@pytest.mark.slow  # 15 s: make test-all
 def test_a_warm_start_without_exploration_learns_along_its_greedy_path():
     """With eps0 0 every seed acts greedily on the same deterministic cage, so the seeds agree, and
     training moves only entries of the states the greedy path visits."""
@@ -47,6 +48,7 @@ def test_a_warm_start_without_exploration_learns_along_its_greedy_path():
     assert not result.tried[0].all()
 
 
+@pytest.mark.slow  # 23 s (the fine DP): make test-all
 def test_the_fine_dp_warm_start_is_its_values_on_the_table():
     """fine_dp: each entry is the step's reward from the bin's centre on its time bin's first day plus
     the fine DP's value of the weight it leads to; its greedy table tracks as well as the table DP's
