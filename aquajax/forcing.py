@@ -59,6 +59,18 @@ def columns(path: str | Path) -> list[str]:
         return [c.strip() for c in (csv.DictReader(handle).fieldnames or [])]
 
 
+def csv_number(text: str, where: str, line: int, column: str) -> float:
+    """The finite number a CSV cell holds; else ValueError naming ``where`` (the file), the line
+    and the column."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"{where} line {line}: {column}={text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise ValueError(f"{where} line {line}: {column}={text!r} is not finite")
+    return value
+
+
 def load_csv(path: str | Path, first_day: int, n_days: int, temperature: bool = True) -> Forcing:
     """Water conditions from a CSV (header ``day,temperature`` and optionally ``DO``, ``UIA``).
 
@@ -87,14 +99,7 @@ def load_csv(path: str | Path, first_day: int, n_days: int, temperature: bool = 
     data = {c: [] for c in names}
     for line, row in enumerate(rows, start=2):
         for c in names:
-            text = (row.get(c) or "").strip()
-            try:
-                value = float(text)
-            except ValueError:
-                raise ValueError(f"forcing file {str(path)!r} line {line}: {c}={text!r} is not a number") from None
-            if not math.isfinite(value):
-                raise ValueError(f"forcing file {str(path)!r} line {line}: {c}={text!r} is not finite")
-            data[c].append(value)
+            data[c].append(csv_number((row.get(c) or "").strip(), f"forcing file {str(path)!r}", line, c))
     days = np.asarray(data["day"])
     if len(days) < 1 or np.any(np.diff(days) <= 0):
         raise ValueError(f"forcing file {str(path)!r}: days must be strictly increasing and non-empty")

@@ -23,6 +23,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from aquajax import forcing
+
 MAX_GAP_DAYS = 28  # default longest gap between two rows, days (records.load's max_gap)
 MIN_WEIGHINGS = 3  # the first one starts the model; two more leave the fit something to fit
 WATER = ("temperature", "DO", "UIA")
@@ -41,13 +43,7 @@ class Records(NamedTuple):
 
 
 def _number(text: str, path: Path, line: int, column: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise ValueError(f"records {str(path)!r} line {line}: {column}={text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise ValueError(f"records {str(path)!r} line {line}: {column}={text!r} is not finite")
-    return value
+    return forcing.csv_number(text, f"records {str(path)!r}", line, column)
 
 
 def _rows(path: Path) -> tuple[list[str], list[tuple[int, dict[str, str]]]]:

@@ -222,13 +222,20 @@ def fit(
     if processes > 1:
         return fit_in_processes(static, params, keys, processes, progress, checkpoint, fingerprint, should_stop,
                                 compact_from, probe)
-    n_runs = keys.shape[0]
-    _check_batch(static, n_runs, compact_from)
+    _check_batch(static, keys.shape[0], compact_from)
     devices = list(jax.local_devices() if devices is None else devices)
+    return _fit_here(static, params, keys, progress, _Keep(checkpoint, fingerprint, probe, compact_from, devices),
+                     should_stop)
+
+
+def _fit_here(static: TrainStatic, params: TrainParams, keys: Array, progress: bool, keep: _Keep,
+              should_stop: Callable[[], bool] | None) -> FitResult:
+    """:func:`fit` in this process: resume, then chunk after chunk until every run stops."""
+    n_runs, checkpoint = keys.shape[0], keep.checkpoint
     init, run_chunk, _ = make_train(static)
-    state, changes, steps, chunks_done = _resume(jax.jit(init)(keys, params), checkpoint, fingerprint)
+    state, changes, steps, chunks_done = _resume(jax.jit(init)(keys, params), checkpoint, keep.fingerprint)
     chunk = jax.jit(run_chunk, donate_argnums=0)
-    batch = _Working(state, params, np.flatnonzero(~np.asarray(state.stopped)), devices)
+    batch = _Working(state, params, np.flatnonzero(~np.asarray(state.stopped)), keep.devices)
     n_chunks = -(-static.episodes // static.chunk)
     bar = _Progress(static.episodes, n_chunks, progress, int(np.asarray(state.episode).max()))
     logs, t_start, first = [changes], time.perf_counter(), 0.0
@@ -243,8 +250,7 @@ def fit(
             if i == chunks_done:
                 first = time.perf_counter() - t0
             learning = ~batch.field("stopped")
-            state, batch, done = _after_chunk(state, params, batch, learning, (logs, steps, i + 1), bar,
-                                              _Keep(checkpoint, fingerprint, probe, compact_from, devices))
+            state, batch, done = _after_chunk(state, params, batch, learning, (logs, steps, i + 1), bar, keep)
             if should_stop is not None and learning.any() and i + 1 < n_chunks and should_stop():
                 raise Interrupted(done, static.episodes, checkpoint)
             if not learning.any():
