@@ -293,6 +293,10 @@ def run(run_dir: Path, opts: dict) -> dict:
     model = setup.params.env
     if "growth.calibration" in opts:
         preset, fitted = calibrate.coefficients_of(opts["growth.calibration"])
+        trained_on = robustness.run_config(Path(run_dir))["growth"]["preset"]
+        if preset != trained_on:
+            raise ValueError(f"growth.calibration={opts['growth.calibration']!r} was fitted from growth preset "
+                             f"{preset!r}, the run's is {trained_on!r}")
         model = model._replace(growth=model.growth._replace(**{k: jnp.float32(v) for k, v in fitted.items()}))
         growth.validate(growth.GrowthParams(*(float(x) for x in model.growth)))
     next_days = _number(opts, "next", int, 7)

@@ -223,7 +223,7 @@ def figure(outcomes: dict[str, Outcome], scenario: str, target: float | None = N
     return fig
 
 
-def _run_config(run_dir: Path) -> dict:
+def run_config(run_dir: Path) -> dict:
     """The resolved configuration of a finished run directory (or one grid point's), its grid removed."""
     from omegaconf import OmegaConf
 
@@ -240,7 +240,7 @@ def _run_config(run_dir: Path) -> dict:
 def measured_water(run_dir: Path, path: str) -> forcing.Forcing:
     """The water of the record at ``path`` over the run's culture period, read and checked as
     ``system.forcing_path`` is (a tank's temperature stays its action)."""
-    cfg = _run_config(Path(run_dir))
+    cfg = run_config(Path(run_dir))
     cfg["system"]["forcing_path"] = str(Path(path).resolve())
     return config.resolve(cfg).params.env.forcing
 
@@ -248,7 +248,7 @@ def measured_water(run_dir: Path, path: str) -> forcing.Forcing:
 def load_run(run_dir: Path) -> tuple[config.Setup, np.ndarray]:
     """The setup and trained tables of a finished run directory (or one grid point's directory)."""
     run_dir = Path(run_dir)
-    cfg = _run_config(run_dir)
+    cfg = run_config(run_dir)
     tables = run_dir / "q_tables.npz"
     point = json.loads((run_dir / "metrics.json").read_text()).get("point") or {}
     setup = config.resolve(cfg)
