@@ -67,15 +67,18 @@ def _apply(state: env.EnvState, f, T, model: env.EnvParams, cfg: env.EnvConfig) 
     return env.apply_controls(state, f, T, model, cfg)[1]
 
 
-def predicted(state: env.EnvState, f, T, decide, model: env.EnvParams, cfg: env.EnvConfig, steps: int) -> jax.Array:
-    """The model's weight ``steps`` steps on: (f, T) today, then ``decide`` every step."""
+def predicted(state: env.EnvState, f, T, decide, model: env.EnvParams, cfg: env.EnvConfig, steps: int,
+              n=None) -> jax.Array:
+    """The model's weight ``steps`` steps on: (f, T) today, then ``decide`` every step; with ``n``
+    (traced, 1 to ``steps``) only the first ``n`` steps are taken (the weight ``n`` steps on)."""
     first = _apply(state, f, T, model, cfg)
 
-    def day(s, _):
+    def day(s, i):
         f_s, T_s = decide(s)
-        return _apply(s, f_s, T_s, model, cfg), None
+        moved = _apply(s, f_s, T_s, model, cfg)
+        return moved if n is None else jax.tree_util.tree_map(lambda a, b: jnp.where(i < n, a, b), moved, s), None
 
-    return jax.lax.scan(day, first, None, length=steps - 1)[0].w
+    return jax.lax.scan(day, first, jnp.arange(1, steps))[0].w
 
 
 def _table_rule(actions: jax.Array, model: env.EnvParams, cfg: env.EnvConfig, grid: discretise.Discretiser):
@@ -91,16 +94,13 @@ def rules(setup: config.Setup, q_tables: np.ndarray, model: env.EnvParams, names
     cfg, grid, options = setup.static.env, setup.static.grid, setup.baselines
     out = {f"q_seed{i}": _table_rule(robustness.deployed_actions(q, setup), model, cfg, grid)
            for i, q in enumerate(np.asarray(q_tables))}
-    solved = tuple(n for n in names if n not in ("mpc", "inverse", "inverse_continuous"))
-    found = suite.run(options._replace(names=solved), jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], model),
-                      jnp.asarray(setup.params.agent.gamma)[None], cfg, grid, setup.static.episode_end,
-                      setup.static.max_steps) if solved else {}
+    found = solved(setup, model, names)
     T_farm = farm.tank_temperature(model, options.tank_temperature)
     for name in names:
         if name in ("dp", "table_search"):
             out[name] = _table_rule(jnp.argmax(jnp.asarray(found[name].extra["q"][0]), -1), model, cfg, grid)
         elif name == "dp_fine":
-            out[name] = _fine_rule(found[name], model, cfg)
+            out[name] = fine_rule(found[name], model, cfg)
         elif name == "feedback":
             out[name] = _feedback_rule(found[name], model, options, T_farm, today)
         elif name == "inverse":
@@ -108,11 +108,24 @@ def rules(setup: config.Setup, q_tables: np.ndarray, model: env.EnvParams, names
         elif name == "inverse_continuous":
             out[name] = lambda s: (inverse.continuous_level(s, T_farm, model, cfg), T_farm)
         elif name == "mpc":
-            out[name] = _mpc_rule(model, cfg, options)
+            out[name] = mpc_rule(model, cfg, options)
     return out
 
 
-def _fine_rule(result: suite.Result, model, cfg):
+def solved(setup: config.Setup, model: env.EnvParams, names: tuple[str, ...]) -> dict:
+    """Name -> :class:`suite.Result` of the baselines of ``names`` that solve something on ``model``
+    before acting (all but MPC and the inverses, which solve as they act)."""
+    wanted = tuple(n for n in names if n not in ("mpc", "inverse", "inverse_continuous"))
+    if not wanted:
+        return {}
+    one_point = jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], model)
+    return suite.run(setup.baselines._replace(names=wanted), one_point, jnp.asarray(setup.params.agent.gamma)[None],
+                     setup.static.env, setup.static.grid,
+                     setup.static.episode_end, setup.static.max_steps)
+
+
+def fine_rule(result: suite.Result, model, cfg):
+    """decide(state) -> (f, T) of the fine DP solved in ``result``."""
     solution = dp.FineSolution(w_grid=jnp.asarray(result.extra["w_grid"]), value=jnp.asarray(result.extra["value"][0]))
     return lambda state: env.controls(dp.fine_action(solution, state, model, cfg), state, model, cfg)
 
@@ -129,7 +142,8 @@ def _feedback_rule(result: suite.Result, model, options: suite.Options, T_farm, 
     return decide
 
 
-def _mpc_rule(model, cfg, options: suite.Options):
+def mpc_rule(model, cfg, options: suite.Options):
+    """decide(state) -> (f, T): MPC re-planned from ``state`` on ``model``."""
     z0 = jnp.zeros((options.mpc_window, 2), jnp.float32)
 
     def decide(state):
@@ -202,28 +216,37 @@ def advise(setup: config.Setup, q_tables: np.ndarray, model: env.EnvParams, day:
 
 def _shielded(setup, q, state, action, fallback, model, steps, target, band):
     """(f, T, what the shield did: None, "restricted" or "fallback", the table's action advised or
-    None) for a table's ``action``: the
-    actions allowed are those whose level, held until the next weighing, brings the model's fish
-    within ``band`` of ``target``."""
-    cfg = setup.static.env
-    levels = jnp.arange(cfg.n_actions, dtype=jnp.int32)
+    None) for a table's ``action`` (:func:`shielded_controls`)."""
+    row = jnp.asarray(q)[discretise.state_index(state.w, state.t, setup.static.grid)]
+    found = jax.jit(shielded_controls, static_argnums=(3, 5, 6))(row, jnp.int32(action), state, fallback, model,
+                                                      setup.static.env, steps, jnp.int32(steps), target, band)
+    f, T, kind, advised = found
+    return f, T, SHIELD_ACTS[int(kind)], None if int(advised) < 0 else int(advised)
 
+
+SHIELD_ACTS = (None, "restricted", "fallback")  # what :func:`shielded_controls`'s kind 0, 1, 2 means
+
+
+def shielded_controls(q_row: jax.Array, action: jax.Array, state: env.EnvState, fallback, model: env.EnvParams,
+           cfg: env.EnvConfig, steps: int, n: jax.Array, target: jax.Array, band: float):
+    """The shielded controls (pure; jittable): (f, T, kind, the action advised or -1).
+
+    The actions allowed are those whose level (and temperature), held for ``n`` steps (at most
+    the static ``steps``), bring the model's fish within ``band`` of ``target`` g. The table's
+    ``action`` stands if allowed (kind 0); else the allowed action of the largest ``q_row`` (A,)
+    value (1); if none is allowed, ``fallback(state) -> (f, T)`` (2, action -1)."""
     def outcome(a):
         f, T = env.controls(a, state, model, cfg)
-        return predicted(state, f, T, _held(f, T), model, cfg, steps)
+        return predicted(state, f, T, _held(f, T), model, cfg, steps, n)
 
-    w_next = np.asarray(jax.jit(jax.vmap(outcome))(levels))
-    inside = np.abs(w_next - target) <= band * target
-    if inside[action]:
-        f, T = env.controls(jnp.int32(action), state, model, cfg)
-        return f, T, None, action
-    if inside.any():
-        row = np.asarray(q)[int(discretise.state_index(state.w, state.t, setup.static.grid))]
-        best = int(np.flatnonzero(inside)[np.argmax(row[inside])])
-        f, T = env.controls(jnp.int32(best), state, model, cfg)
-        return f, T, "restricted", best
-    f, T = fallback(state)
-    return f, T, "fallback", None
+    w_next = jax.vmap(outcome)(jnp.arange(cfg.n_actions, dtype=jnp.int32))
+    inside = jnp.abs(w_next - target) <= band * target
+    chosen = jnp.where(inside[action], action, jnp.argmax(jnp.where(inside, q_row, -jnp.inf))).astype(jnp.int32)
+    f, T = env.controls(chosen, state, model, cfg)
+    f_back, T_back = fallback(state)
+    some = inside.any()
+    kind = jnp.where(inside[action], 0, jnp.where(some, 1, 2))
+    return jnp.where(some, f, f_back), jnp.where(some, T, T_back), kind, jnp.where(some, chosen, -1)
 
 
 def _held(f, T):

@@ -100,9 +100,11 @@ class Data(NamedTuple):
     scale: jax.Array  # (K,), the residuals' divisors s_i
 
 
-def data_of(rec: records.Records, options: Options) -> Data:
+def data_of(rec: records.Records, options: Options, padded_to: tuple[int, int] | None = None) -> Data:
     """The model's inputs from the records; mixed weighings (some with a standard error, some
-    without) are an error."""
+    without) are an error. ``padded_to`` (days, weighings): arrays that long, the days after the
+    records' last fed nothing in its water and the weighings after theirs left out of the fit
+    (an infinite divisor), so records of different lengths share one compiled program."""
     days = len(rec.day)
     water = {name: rec.water.get(name, np.full(days, default)) for name, default in
              (("temperature", options.temperature), ("DO", options.DO), ("UIA", options.UIA))}
@@ -113,10 +115,21 @@ def data_of(rec: records.Records, options: Options) -> Data:
         raise ValueError(f"records {rec.path!r} day {day}: a weighing without n_weighed and weight_sd among "
                          f"weighings with them; give them for every weighing or none")
     scale = np.ones(len(at)) if np.isnan(se).all() else se / rec.weight[at]
-    f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
-    return Data(feed_g=f32(rec.feed_g[:-1]), T=f32(water["temperature"][:-1]), DO=f32(water["DO"][:-1]),
-                UIA=f32(water["UIA"][:-1]), w0=f32(rec.weight[rec.weighed][0]), at=jnp.asarray(at),
-                log_weight=f32(np.log(rec.weight[at])), scale=f32(scale))
+    days_to, weighings_to = (days, len(at)) if padded_to is None else padded_to
+    if days_to < days or weighings_to < len(at):
+        raise ValueError(f"padded_to={padded_to} is shorter than the records ({days} days, {len(at)} weighings)")
+
+    def padded(x, n, fill):
+        return jnp.asarray(np.concatenate([x, np.full(n - len(x), fill)]), jnp.float32)
+
+    def daily(x):
+        return padded(x[:-1], days_to - 1, x[-2] if len(x) > 1 else 0.0)
+
+    return Data(feed_g=padded(rec.feed_g[:-1], days_to - 1, 0.0), T=daily(water["temperature"]), DO=daily(water["DO"]),
+                UIA=daily(water["UIA"]), w0=jnp.float32(rec.weight[rec.weighed][0]),
+                at=jnp.asarray(np.concatenate([at, np.zeros(weighings_to - len(at), int)])),
+                log_weight=padded(np.log(rec.weight[at]), weighings_to, 0.0),
+                scale=padded(scale, weighings_to, np.inf))
 
 
 def with_coefficients(base: growth.GrowthParams, names: tuple[str, ...], log_values: jax.Array):
@@ -204,6 +217,8 @@ def uncertainty(names, base, data, log_values, known_scale: bool) -> dict:
     """Standard errors (log scale), correlation and identifiability from the Gauss-Newton Hessian."""
     jac = np.asarray(jax.jacfwd(residuals)(jnp.asarray(log_values), names, base, data), float)
     r = np.asarray(residuals(jnp.asarray(log_values), names, base, data), float)
+    counted = np.isfinite(np.asarray(data.scale))  # padding (padded_to) is no residual
+    jac, r = jac[counted], r[counted]
     n, p = jac.shape
     hessian = jac.T @ jac
     eigenvalues, vectors = np.linalg.eigh(hessian)
@@ -252,9 +267,11 @@ def _assessed(names, base, data, options: Options, known_scale: bool):
     return result, spread, verdicts
 
 
-def calibrate(path: str | Path, options: Options | None = None) -> dict:
-    """Fit the model to the records at ``path`` (``options`` default: :class:`Options`()); the
-    content of ``calibration.json``.
+def calibrate(path: str | Path | records.Records, options: Options | None = None,
+              base: growth.GrowthParams | None = None, padded_to: tuple[int, int] | None = None) -> dict:
+    """Fit the model to the records at ``path`` (or loaded :class:`~aquajax.records.Records`),
+    starting from ``base`` (default: the preset ``options.preset``; ``options`` default:
+    :class:`Options`()); the content of ``calibration.json``. ``padded_to``: see :func:`data_of`.
 
     A coefficient the records barely constrain or push to a bound is held at its preset value and
     the others are fitted again without it (``used`` is then the preset's); coefficients the
@@ -262,9 +279,9 @@ def calibrate(path: str | Path, options: Options | None = None) -> dict:
     reproduces the records."""
     options = Options() if options is None else options
     check(options)
-    rec = records.load(path, options.max_gap)
-    base = growth.preset(options.preset)
-    data = data_of(rec, options)
+    rec = path if isinstance(path, records.Records) else records.load(path, options.max_gap)
+    base = growth.preset(options.preset) if base is None else base
+    data = data_of(rec, options, padded_to)
     known_scale = not np.isnan(rec.weight_se[np.flatnonzero(rec.weighed)[1:]]).all()
     result, spread, verdicts = _assessed(options.fit, base, data, options, known_scale)
     held = tuple(n for n, (reason, bound) in verdicts.items()
@@ -288,8 +305,8 @@ def calibrate(path: str | Path, options: Options | None = None) -> dict:
             "se": None if reason else value * se,
             "ci95": None if reason else [value * math.exp(-Z95 * se), value * math.exp(Z95 * se)],
             "identifiable": reason is None, "reason": reason, "at_bound": bool(at_bound)}
-    model = np.asarray(trajectory(fitted, data), float)
-    preset_model = np.asarray(trajectory(base, data), float)
+    model = np.asarray(trajectory(fitted, data), float)[: len(rec.day)]
+    preset_model = np.asarray(trajectory(base, data), float)[: len(rec.day)]
     weighed = np.flatnonzero(rec.weighed)
     se_g = [None if np.isnan(x) else float(x) for x in rec.weight_se]
     rows = [{"day": int(rec.day[i]), "observed_g": float(rec.weight[i]), "fitted_g": float(model[i]),
@@ -297,7 +314,7 @@ def calibrate(path: str | Path, options: Options | None = None) -> dict:
             for i in weighed]
     errors = np.array([row["residual_g"] for row in rows[1:]])
     log_errors = np.log(model[weighed[1:]]) - np.log(rec.weight[weighed[1:]])
-    return {"records": str(path), "preset": options.preset, "fit": list(options.fit), "fitted_jointly": list(names),
+    return {"records": rec.path, "preset": options.preset, "fit": list(options.fit), "fitted_jointly": list(names),
             "method": options.method, "bounds": options.bounds, "coefficients": coefficients,
             "correlation": {"names": list(names), "matrix": spread["correlation"]},
             "weighings": rows, "rmse_g": float(np.sqrt(np.mean(errors ** 2))),

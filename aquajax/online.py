@@ -24,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import config, discretise, env, qlearning, records
+from aquajax import config, discretise, env, growth, qlearning, records
 
 Array = jax.Array
 
@@ -56,29 +56,36 @@ def transitions(setup: config.Setup, rec: records.Records, model: env.EnvParams)
     if float(np.asarray(model.step_days)) != 1.0:
         raise ValueError(f"records: online learning needs daily decisions; this run's env.step_days="
                          f"{float(np.asarray(model.step_days)):g}")
-    cfg, grid = setup.static.env, setup.static.grid
+    cfg = setup.static.env
     first = int(np.asarray(setup.reference.day)[0])
     w = daily_weights(rec)
     t = rec.day - first
     keep = (t >= 0) & (t < cfg.horizon)
     keep[-1] = False  # the last day has no next day
     rows = np.flatnonzero(keep)
-    levels = np.asarray(model.feed_levels)
-    f = rec.feed_g[rows] / (float(model.growth.ration_max) * w[rows])
-    i_feed = np.abs(levels[None, :] - f[:, None]).argmin(axis=1)
-    i_temp = np.zeros(len(rows), int)
+    T = np.full(len(rows), float(np.asarray(model.temperatures)[0]))
+    if "temperature" in rec.water:
+        T = rec.water["temperature"][rows]
+    f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
+    found = days_logged(f32(w[rows]), f32(w[rows + 1]), jnp.asarray(t[rows], jnp.int32), f32(rec.feed_g[rows]),
+                        f32(T), model, cfg, setup.static.grid)
+    return Logged(*(np.asarray(x) for x in found))
+
+
+def days_logged(w: Array, w_next: Array, t: Array, feed_g: Array, T: Array, model: env.EnvParams,
+                cfg: env.EnvConfig, grid: discretise.Discretiser) -> Logged:
+    """Logged days (N,) as transitions (pure; jittable): fish of ``w`` g on step ``t`` fed ``feed_g``
+    g per fish, at ``T`` degC (read for tanks only), weighing ``w_next`` g the next day."""
+    levels = model.feed_levels
+    f = feed_g / growth.daily_ration(w, 1.0, model.growth)
+    i_feed = jnp.abs(levels[None, :] - f[:, None]).argmin(axis=1)
+    i_temp = jnp.zeros_like(i_feed)
     if cfg.system == "tank":
-        temps = np.asarray(model.temperatures)
-        T = rec.water["temperature"][rows] if "temperature" in rec.water else np.full(len(rows), float(temps[0]))
-        i_temp = np.abs(temps[None, :] - T[:, None]).argmin(axis=1)
-    a = i_feed * cfg.n_temp + i_temp
-    w_now, w_next, t_now = (jnp.asarray(x, jnp.float32) for x in (w[rows], w[rows + 1], t[rows]))
-    r, _ = env.reward(w_now, w_next, t_now.astype(jnp.int32), jnp.asarray(levels[i_feed], jnp.float32), model, cfg)
-    s = discretise.state_index(w_now, t_now.astype(jnp.int32), grid)
-    s_next = discretise.state_index(w_next, t_now.astype(jnp.int32) + 1, grid)
-    over = np.asarray(t[rows] + 1 >= cfg.horizon)
-    return Logged(s=np.asarray(s), a=a, r=np.asarray(r, float), s_next=np.asarray(s_next),
-                  discount=np.where(over, 0.0, 1.0))
+        i_temp = jnp.abs(model.temperatures[None, :] - T[:, None]).argmin(axis=1)
+    r, _ = env.reward(w, w_next, t, levels[i_feed], model, cfg)
+    return Logged(s=discretise.state_index(w, t, grid), a=i_feed * cfg.n_temp + i_temp, r=r,
+                  s_next=discretise.state_index(w_next, t + 1, grid),
+                  discount=jnp.where(t + 1 >= cfg.horizon, 0.0, 1.0))
 
 
 @jax.jit

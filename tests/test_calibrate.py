@@ -27,6 +27,18 @@ def test_noise_free_records_give_back_the_coefficients(tmp_path):
     assert len(result["weighings"]) == 16 and result["dof"] == 13  # 15 residuals, 2 coefficients
 
 
+def test_padding_the_records_changes_nothing_but_the_programs_shape(tmp_path):
+    rec = records.load(_records(tmp_path, n_weighed=50, cv=0.1, seed=3))
+    plain, padded = calibrate.calibrate(rec), calibrate.calibrate(rec, padded_to=(260, 30))
+    for name in TRUE:
+        a, b = plain["coefficients"][name], padded["coefficients"][name]
+        assert b["used"] == pytest.approx(a["used"], rel=1e-4) and b["identifiable"] == a["identifiable"]
+    assert padded["dof"] == plain["dof"] and padded["rmse_g"] == pytest.approx(plain["rmse_g"], rel=1e-3)
+    assert len(padded["trajectory"]["fitted_g"]) == 200
+    with pytest.raises(ValueError, match="shorter than the records"):
+        calibrate.calibrate(rec, padded_to=(100, 30))
+
+
 def test_adam_gets_there_too(tmp_path):
     result = calibrate.calibrate(_records(tmp_path), calibrate.Options(method="adam", steps=2000))
     for name, truth in TRUE.items():

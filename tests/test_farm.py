@@ -3,6 +3,8 @@ farm-readable policy.csv, tables that keep learning from a farm's records, and e
 measured water record."""
 
 import csv
+import json
+import re
 
 import jax
 import jax.numpy as jnp
@@ -10,7 +12,7 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from aquajax import advise, cli, config, discretise, env, farmsim, growth, online, records, robustness
+from aquajax import advise, cli, config, discretise, env, evaluate, farms, farmsim, growth, online, records, robustness
 
 TINY = ["reference.last_day=57", "discretise.w_max=80", "train.episodes=200", "train.seeds=2", "train.chunk=100",
         "output.progress=false", "baselines=[inverse]", "output.figures=false"]
@@ -172,3 +174,111 @@ def test_every_policy_in_a_measured_water_record(run_dir, tmp_path):
         assert np.all(cooler[name].metrics["final_weight"] != nominal[name].metrics["final_weight"]), name
     with pytest.raises(ValueError, match="does not exist"):
         robustness.measured_water(run_dir, str(tmp_path / "none.csv"))
+
+
+def _season(run_dir, strategies, scenario="all", **options):
+    """Rows and raw results of :func:`aquajax.farms.simulate` on the tiny run."""
+    setup, q = robustness.load_run(run_dir)
+    found, plants = farms.simulate(setup, q, config.scenario(scenario, {}),
+                                   farms.Options(strategies=strategies, **options))
+    return setup, q, found, plants
+
+
+def test_a_farm_seen_exactly_is_the_rollout_the_run_judges(run_dir):
+    """With the nominal fish, exact weighings and the water measured, the estimate is the truth and
+    each strategy's season is its rollout on the nominal model."""
+    setup, q, found, _ = _season(run_dir, ("table", "table_online"), scenario="none", farms=2, cv=0.0, every=1000)
+    cfg, grid, model = setup.static.env, setup.static.grid, setup.params.env
+    for i in range(2):
+        rollout = evaluate.policy_rollout(robustness.deployed_actions(q[i], setup), model, cfg, grid)
+        np.testing.assert_allclose(found["table"].days.w[i], rollout.w[1:], rtol=1e-5)
+        np.testing.assert_allclose(found["table"].days.ration[i], rollout.ration, rtol=1e-5)
+        np.testing.assert_allclose(found["table"].days.w_hat[i], rollout.w[:-1], rtol=1e-5)
+    # no weighing after stocking: nothing to learn from, the learning tables are the tables
+    np.testing.assert_array_equal(found["table_online"].days.ration, found["table"].days.ration)
+    assert np.all(found["table"].days.shield == -1)
+
+
+@pytest.mark.slow  # 60 s (the shield's predictions compiled twice): make test-all
+def test_the_shields_band_from_always_falling_back_to_never_acting(run_dir):
+    _, _, tight, _ = _season(run_dir, ("table_shield", "dp_fine"), farms=4, band=1e-7)
+    assert np.all(tight["table_shield"].days.shield == 2)  # nothing lands within 1e-7 of the reference
+    np.testing.assert_allclose(tight["table_shield"].days.ration, tight["dp_fine"].days.ration, rtol=1e-6)
+    _, _, loose, _ = _season(run_dir, ("table_shield", "table"), farms=4, band=0.99)
+    assert np.all(loose["table_shield"].days.shield == 0)
+    np.testing.assert_array_equal(loose["table_shield"].days.ration, loose["table"].days.ration)
+
+
+def test_weighings_are_unbiased_with_the_error_of_a_sample():
+    keys = jax.random.split(jax.random.PRNGKey(0), 4000)
+    mean, sd = jax.vmap(lambda k: farms.weigh(k, jnp.float32(100.0), 25, 0.2))(keys)
+    assert float(jnp.mean(mean)) == pytest.approx(100.0, abs=0.1)
+    assert float(jnp.std(mean)) == pytest.approx(100.0 * 0.2 / 5, rel=0.05)
+    assert float(jnp.mean(sd)) == pytest.approx(20.0, rel=0.03)
+
+
+@pytest.mark.slow  # 21 s: make test-all
+def test_recalibration_brings_each_farms_h_towards_its_own(run_dir):
+    """Refitting to a farm's weighings: the fitted h is nearer the farm's true h than the nominal one."""
+    setup, _, found, plants = _season(run_dir, ("dp_fine",), scenario="coefficients", farms=6, n_weighed=200,
+                                      cv=0.1, every=5)
+    _, days, firsts, models, _ = found["dp_fine"]
+    fitted, rejected = farms.recalibrated(models, firsts, days, setup, farms.Options(n_weighed=200, every=5))
+    assert rejected == 0
+    true_h, nominal_h = np.asarray(plants.growth.h), float(setup.params.env.growth.h)
+    before = np.abs(nominal_h / true_h - 1)
+    after = np.abs(np.asarray(fitted.growth.h) / true_h - 1)
+    assert np.median(after) < 0.5 * np.median(before), (after, before)
+
+
+def test_bad_farm_settings_are_one_line_errors(run_dir):
+    for argv, message in (
+            (["farms=0"], "farms=0 must be >= 1"),
+            (["n_weighed=1"], "n_weighed=1 must be >= 2"),
+            (["cv=1.5"], "cv=1.5 must be in [0, 1)"),
+            (["shield.band=0"], "band=0.0"),
+            (["strategies=table,best"], "strategies=best unknown"),
+            (["farms=many"], "farms='many' must be a whole number"),
+            (["weather=sunny"], "unknown setting 'weather'"),
+            (["disturbance=hail"], "disturbance='hail' is unknown"),
+            (["online.alpha=2"], "alpha=2.0 must be in (0, 1]")):
+        with pytest.raises(ValueError, match=re.escape(message)):
+            farms.run(*_parsed(run_dir, argv))
+
+
+def _parsed(run_dir, argv):
+    run, name, fields, options = farms.parse([str(run_dir), *argv])
+    return run, name, fields, options
+
+
+def test_the_command_writes_the_strategies_table(run_dir, capsys):
+    farms.main([str(run_dir), "farms=4", "mpc_farms=0", "strategies=table,mpc,inverse"])
+    written = json.loads((run_dir / "farms" / "all" / "farms.json").read_text())
+    rows = written["strategies"]
+    assert list(rows) == ["table", "inverse"]  # mpc on mpc_farms=0 farms: left out
+    assert rows["table"]["cages"] == 4 and 0 <= rows["table"]["share_within_5pct"] <= 1
+    assert rows["inverse"]["mape"]["p50"] < rows["table"]["mape"]["p95"]
+    assert (run_dir / "farms" / "all" / "farms.png").is_file()
+    assert "inverse" in capsys.readouterr().out
+
+
+@pytest.mark.slow  # MPC every day on two farms, refitted twice: make test-all
+def test_mpc_on_a_recalibrated_model_runs_the_season(run_dir):
+    setup, _, found, plants = _season(run_dir, ("mpc", "mpc_recalibrated"), scenario="coefficients", farms=2,
+                                      mpc_farms=2, recalibrate=20, n_weighed=200, every=5)
+    for name in ("mpc", "mpc_recalibrated"):
+        assert found[name].outcome.cages == 2 and np.all(np.isfinite(found[name].days.w))
+    h = np.asarray(found["mpc_recalibrated"].models.growth.h)
+    assert not np.allclose(h, float(setup.params.env.growth.h))  # refitted, not the nominal model
+    row = farms.summarise("mpc_recalibrated", found["mpc_recalibrated"], plants, 100.0)
+    assert set(row["coefficient_error_pct"]) == {"h", "kmin"}
+
+
+@pytest.mark.slow  # 18 s: make test-all
+def test_a_learning_table_carries_what_it_learnt_into_the_next_season(run_dir):
+    """Weekly weighings judge a week's state once the farm has left it, so a table learns for the
+    next season: season one is the table's, season two differs on farms whose states it changed."""
+    _, _, found, _ = _season(run_dir, ("table", "table_online"), farms=4, seasons=2, cv=0.05)
+    assert len(found["table_online"].median_mape_by_season) == 2
+    assert len(found["table"].median_mape_by_season) == 1
+    assert np.any(found["table_online"].days.ration != found["table"].days.ration)

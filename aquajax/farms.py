@@ -1,0 +1,465 @@
+"""Whole seasons on simulated farms the model does not know: ``aquajax-farms RUN_DIR``.
+
+    aquajax-farms outputs/2026-12-18/10-00-00 farms=256 disturbance=all every=7 n_weighed=50 cv=0.15
+
+Each farm's true growth coefficients, stocking weight and water are drawn from a disturbance
+scenario (:mod:`aquajax.disturbance`, one draw per farm from ``seed``) that no strategy knows.
+The farmer sees the fish only through a weighing every ``every`` days (and on stocking): the mean
+of ``n_weighed`` fish whose weights scatter log-normally around the true mean with coefficient of
+variation ``cv``, so the weighing errs by about ``cv / sqrt(n_weighed)``. Between weighings the
+farmer's estimate is the strategy's model stepped from the last weighing through the rations
+given, in the day's measured water (``measured_water=false``: in the model's own water). Every
+day the strategy advises a feeding level on the estimate; the farm gives that ration in grams
+(``ration_max * f * w_estimate``), which the true fish eat as their own feeding level (at most
+the maximal ration). Strategies (``strategies=a,b``; default all):
+
+- ``table``: the run's tables as they deploy (farm i uses seed i mod seeds);
+- ``table_shield``: the same inside the safety band of :func:`aquajax.advise.shielded_controls`
+  (``band``, default 5 %, checked at the next weighing, falling back to the fine DP);
+- ``table_online``: the tables learning from each farm's weighings and rations
+  (:mod:`aquajax.online`, greedy, after every weighing);
+- ``table_online_shield``: both, what ``aquajax-advise records=...`` does on a farm;
+- ``mpc``: MPC re-planned daily from the estimate on the run's nominal model;
+- ``mpc_recalibrated``: MPC on the model refitted to the farm's records
+  (:func:`aquajax.calibrate.calibrate`, ``h`` and ``kmin``) every ``recalibrate`` days;
+- ``feedback``, ``inverse``, ``dp_fine``: the weighing-driven chart, the one-step inverse and the
+  fine DP of the run's baselines, on the estimate.
+
+MPC runs on the first ``mpc_farms`` farms (one farm after the other, as in
+:mod:`aquajax.robustness`). Writes ``RUN_DIR/farms/<scenario>/farms.json`` (per strategy the
+distribution over farms of MAPE, final weight, feed and FCR, the share within 5 % of the target
+final weight, how often the shield restricted the table or fell back, and the estimate's error)
+and ``farms.png``, and prints a table. Only daily decisions (``env.step_days=1``) are supported.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from functools import partial
+from pathlib import Path
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from aquajax import (
+    advise,
+    calibrate,
+    config,
+    discretise,
+    disturbance,
+    env,
+    growth,
+    metrics,
+    online,
+    records,
+    robustness,
+)
+from aquajax import settings as cli_settings
+from aquajax.baselines import farm, feedback, inverse, suite
+
+Array = jax.Array
+
+STRATEGIES = ("table", "table_shield", "table_online", "table_online_shield", "mpc", "mpc_recalibrated",
+              "feedback", "inverse", "dp_fine")
+SOLVED_FOR = {"feedback": "feedback", "dp_fine": "dp_fine"}  # the baseline solved on the nominal model first
+SHIELD_FALLBACK = "dp_fine"  # the model-based policy a shielded table falls back to
+
+
+class Options(NamedTuple):
+    """The simulated farms and how they are run (the command's settings)."""
+
+    farms: int = 64
+    seed: int = 0  # the farms' draws and the weighings' noise
+    every: int = 7  # days between weighings (stocking day 0 is one)
+    n_weighed: int = 50  # fish weighed at each weighing
+    cv: float = 0.15  # coefficient of variation of the fish weights in a cage
+    band: float = 0.05  # the shield's band: relative distance to the reference at the next weighing
+    recalibrate: int = 28  # days between two calibrations of mpc_recalibrated
+    mpc_farms: int = 16  # farms the two MPC strategies run on (the first ones)
+    measured_water: bool = True  # the estimate between weighings steps the model in the day's measured water
+    alpha: float | None = None  # online learning's step; None: the run's agent.alpha
+    seasons: int = 1  # seasons the learning tables learn through (each farm keeps its table); the last is judged
+    strategies: tuple[str, ...] = STRATEGIES
+
+
+class Farm(NamedTuple):
+    """One farm's season so far (a ``lax.scan`` carry; leaves get a leading farm axis)."""
+
+    fish: env.EnvState  # the true fish
+    w_hat: Array  # (), the farmer's estimate of the mean weight, g
+    last: feedback.Weighing  # the latest weighing: its mean (g) and step
+    grams: Array  # (every,), the rations since the latest weighing, g per fish (slot t % every)
+    temps: Array  # (every,), the temperatures on those days, degC
+    q: Array  # (S, A), the farm's table ((1, 1) for strategies without one)
+    actions: Array  # (S,), the action the table deploys in each state
+    key: Array  # PRNG key of the weighings
+
+
+class Day(NamedTuple):
+    """What one step of a season leaves on record (leaves get leading farm and day axes)."""
+
+    w: Array  # the true weight after the step, g
+    ration: Array  # the feed given, g per fish (the fish eat at most their maximal ration of it)
+    w_hat: Array  # the estimate the decision was made on, g
+    T: Array  # the water's temperature (a tank's: the chosen one), degC
+    DO: Array  # mg/l
+    UIA: Array  # mg/l
+    weighed: Array  # the weighing's mean at the end of the step, g (NaN without one)
+    weight_sd: Array  # the standard deviation of the fish weighed, g (NaN without one)
+    shield: Array  # int32: -1 without a shield, else :data:`aquajax.advise.SHIELD_ACTS`'s index
+
+
+def check(options: Options, setup: config.Setup) -> None:
+    """Raise ValueError (one line, naming the setting) on settings the simulation cannot use."""
+    wholes = {"farms": options.farms, "every": options.every, "n_weighed": options.n_weighed,
+              "recalibrate": options.recalibrate, "seasons": options.seasons}
+    for name, value in wholes.items():
+        if value < (2 if name == "n_weighed" else 1):
+            raise ValueError(f"{name}={value} must be >= {2 if name == 'n_weighed' else 1}")
+    if options.mpc_farms < 0:
+        raise ValueError(f"mpc_farms={options.mpc_farms} must be >= 0")
+    if not 0 <= options.cv < 1 or not 0 < options.band < 1:
+        raise ValueError(f"cv={options.cv} must be in [0, 1) and band={options.band} in (0, 1)")
+    if options.alpha is not None and not 0 < options.alpha <= 1:
+        raise ValueError(f"alpha={options.alpha} must be in (0, 1]")
+    unknown = [s for s in options.strategies if s not in STRATEGIES]
+    if unknown or not options.strategies:
+        raise ValueError(f"strategies={','.join(unknown)} unknown; allowed: {','.join(STRATEGIES)}")
+    step_days = float(np.asarray(setup.params.env.step_days))
+    if step_days != 1.0:
+        raise ValueError(f"the run decides every env.step_days={step_days:g} days; simulated farms need "
+                         f"daily decisions")
+
+
+def weigh(key: Array, w: Array, n: int, cv: float) -> tuple[Array, Array]:
+    """(mean, standard deviation) g of ``n`` fish of mean weight ``w`` g, log-normal with
+    coefficient of variation ``cv``."""
+    sigma = math.sqrt(math.log1p(cv**2))
+    fish = w * jnp.exp(sigma * jax.random.normal(key, (n,)) - 0.5 * sigma**2)
+    return fish.mean(), fish.std(ddof=1)
+
+
+def _rules(setup: config.Setup, found: dict, band: float):
+    """Name -> decide(farm, estimated state, model) -> (f, T, shield kind) of every strategy."""
+    cfg, grid, options = setup.static.env, setup.static.grid, setup.baselines
+    fallback = advise.fine_rule(found[SHIELD_FALLBACK], setup.params.env, cfg) if SHIELD_FALLBACK in found else None
+    none = jnp.int32(-1)
+
+    def table(carry: Farm, state, model):
+        return (*env.controls(carry.actions[discretise.state_index(state.w, state.t, grid)], state, model, cfg), none)
+
+    def shielded(carry: Farm, state, model):
+        every = carry.grams.shape[0]
+        s = discretise.state_index(state.w, state.t, grid)
+        n = jnp.minimum(every - state.t % every, cfg.horizon - state.t)  # steps to the next weighing
+        f, T, kind, _ = advise.shielded_controls(carry.q[s], carry.actions[s], state, fallback, model, cfg, every,
+                                                 n, model.w_ref[state.t + n], band)
+        return f, T, kind.astype(jnp.int32)
+
+    def mpc(carry, state, model):
+        return (*advise.mpc_rule(model, cfg, options)(state), none)
+
+    def weighing(carry: Farm, state, model):
+        result = found["feedback"]
+        gains = feedback.Gains(*(jnp.asarray(result.extra[k][0]) for k in ("scale", "gain")))
+        chart = feedback.Chart(*(jnp.asarray(x) for x in farm.check_table(options.farm_upper_g, options.farm_percent)))
+        grams = feedback.ration(carry.last, state.t, chart, model.w_ref, gains, options.feedback_factor_max)
+        return farm.ration_level(grams, state.w, model), farm.tank_temperature(model, options.tank_temperature), none
+
+    def one_step(carry, state, model):
+        return (*env.controls(inverse.grid_action(state, model, cfg), state, model, cfg), none)
+
+    def fine(carry, state, model):
+        return (*fallback(state), none)
+
+    return {"table": table, "table_shield": shielded, "table_online": table, "table_online_shield": shielded,
+            "mpc": mpc, "mpc_recalibrated": mpc, "feedback": weighing, "inverse": one_step, "dp_fine": fine}
+
+
+def _day(carry: Farm, plant: env.EnvParams, model: env.EnvParams, decide, learns: bool, setup: config.Setup,
+         options: Options, alpha: float):
+    """One day of a farm: decide on the estimate, feed the true fish, step the estimate, weigh if due
+    (and then learn, for the learning tables)."""
+    cfg, every, fish = setup.static.env, options.every, carry.fish
+    estimate = fish._replace(w=carry.w_hat)
+    f, T, kind = decide(carry, estimate, model)
+    grams = growth.daily_ration(carry.w_hat, f, model.growth)
+    if cfg.system == "cage":  # the water, not the farmer, sets a cage's temperature
+        T = env.exogenous_temperature(fish, plant)
+    eaten = jnp.clip(grams / growth.daily_ration(fish.w, 1.0, plant.growth), 0.0, 1.0)
+    _, fish_next, _, _, _ = env.apply_controls(fish, eaten, T, plant, cfg)
+    believed = model._replace(forcing=plant.forcing) if options.measured_water else model
+    _, guess, _, _, _ = env.apply_controls(estimate, f, T, believed, cfg)
+    slot = fish.t % every
+    grams_log, temps_log = carry.grams.at[slot].set(grams), carry.temps.at[slot].set(T)
+    key, sub = jax.random.split(carry.key)
+    mean, sd = weigh(sub, fish_next.w, options.n_weighed, options.cv)
+    due = fish_next.t % every == 0
+    q, actions = carry.q, carry.actions
+    if learns:
+        ws = carry.last.w * (mean / carry.last.w) ** (jnp.arange(every + 1) / every)  # log-linear in between
+        steps = fish_next.t - every + jnp.arange(every)
+        logged = online.days_logged(ws[:-1], ws[1:], steps, grams_log, temps_log, setup.params.env, cfg,
+                                    setup.static.grid)
+        learnt = online.update(q, logged, jnp.float32(alpha), jnp.float32(setup.params.agent.gamma))
+        q = jnp.where(due, learnt, q)
+        actions = jnp.where(due, robustness.deployed_actions(q, setup), actions)
+    DO, UIA = env.water(fish, plant)
+    day = Day(w=fish_next.w, ration=grams, w_hat=carry.w_hat, T=T, DO=DO, UIA=UIA,
+              weighed=jnp.where(due, mean, jnp.nan), weight_sd=jnp.where(due, sd, jnp.nan), shield=kind)
+    last = feedback.Weighing(w=jnp.where(due, mean, carry.last.w), t=jnp.where(due, fish_next.t, carry.last.t))
+    carry = Farm(fish=fish_next, w_hat=jnp.where(due, mean, guess.w), last=last, grams=grams_log, temps=temps_log,
+                 q=q, actions=actions, key=key)
+    return carry, day
+
+
+def stocked(key: Array, plant: env.EnvParams, q: Array, actions: Array, options: Options) -> tuple[Farm, Array]:
+    """A farm on stocking day, its fish weighed (the estimate is that weighing); and the weighing's
+    standard deviation, g."""
+    _, fish = env.reset(None, plant)
+    key, sub = jax.random.split(key)
+    mean, sd = weigh(sub, fish.w, options.n_weighed, options.cv)
+    zeros = jnp.zeros(options.every, jnp.float32)
+    return Farm(fish=fish, w_hat=mean, last=feedback.Weighing(w=mean, t=jnp.int32(0)), grams=zeros, temps=zeros,
+                q=q, actions=actions, key=key), sd
+
+
+def _segment(name: str, setup: config.Setup, rules: dict, options: Options, alpha: float, length: int):
+    """A jitted function (farms, plants, models) -> (farms, days (N, length)) running ``length``
+    days of strategy ``name`` on every farm (MPC one farm after the other)."""
+    day = partial(_day, decide=rules[name], learns="online" in name, setup=setup, options=options, alpha=alpha)
+
+    def one(carry, plant, model):
+        return jax.lax.scan(lambda c, _: day(c, plant, model), carry, None, length=length)
+
+    if name.startswith("mpc"):
+        return jax.jit(lambda carry, plants, models: jax.lax.map(lambda x: one(*x), (carry, plants, models)))
+    return jax.jit(jax.vmap(one))
+
+
+def farm_records(first: tuple[float, float], days: Day, first_day: int, n_weighed: int, label: str) -> records.Records:
+    """One farm's records so far (its stocking weighing ``first`` (mean, sd) g and ``days``, (t,)
+    NumPy leaves), as :func:`aquajax.records.load` would read them from its CSV."""
+    t = len(days.w)
+    weighed = np.concatenate([[True], np.isfinite(days.weighed)])
+    weight = np.concatenate([[first[0]], days.weighed])
+    sd = np.concatenate([[first[1]], days.weight_sd])
+    se = np.where(sd > 0, sd, np.nan) / math.sqrt(n_weighed)  # identical fish (cv 0) give no error to weight by
+    last = lambda x: np.append(x, x[-1])  # noqa: E731  (the last day's water: the day before's)
+    return records.Records(day=first_day + np.arange(t + 1), feed_g=np.append(days.ration, 0.0), weighed=weighed,
+                           weight=np.where(weighed, weight, np.nan), weight_se=np.where(weighed, se, np.nan),
+                           water={"temperature": last(days.T), "DO": last(days.DO), "UIA": last(days.UIA)}, path=label)
+
+
+def recalibrated(models: env.EnvParams, firsts: np.ndarray, days: Day, setup: config.Setup,
+                 options: Options) -> tuple[env.EnvParams, int]:
+    """``models`` (N farms) with ``h`` and ``kmin`` refitted to each farm's records so far
+    (:func:`aquajax.calibrate.calibrate` from the run's nominal coefficients, the ones it cannot
+    identify held there); a farm whose records the fit rejects keeps its model. And how many
+    were rejected."""
+    base = growth.GrowthParams(*(float(x) for x in setup.params.env.growth))
+    first_day = int(np.asarray(setup.reference.day)[0])
+    fitted = {name: np.asarray(getattr(models.growth, name), np.float32).copy() for name in ("h", "kmin")}
+    horizon = setup.static.env.horizon
+    shape = (horizon + 1, horizon // options.every + 1)  # one compiled fit for every month's records
+    rejected = 0
+    for i in range(len(firsts)):
+        rec = farm_records(tuple(firsts[i]), jax.tree_util.tree_map(lambda x, i=i: np.asarray(x[i], float), days),
+                           first_day, options.n_weighed, f"simulated farm {i}")
+        try:
+            result = calibrate.calibrate(rec, calibrate.Options(fit=("h", "kmin")), base=base, padded_to=shape)
+        except ValueError:
+            rejected += 1
+            continue
+        for name in fitted:
+            fitted[name][i] = result["coefficients"][name]["used"]
+    return models._replace(growth=models.growth._replace(**{k: jnp.asarray(v) for k, v in fitted.items()})), rejected
+
+
+def _lengths(name: str, options: Options, horizon: int) -> list[int]:
+    """The season's segments: the days between two recalibrations, else the whole season."""
+    if name != "mpc_recalibrated":
+        return [horizon]
+    cuts = list(range(options.recalibrate, horizon, options.recalibrate))
+    return [b - a for a, b in zip([0, *cuts], [*cuts, horizon], strict=True)]
+
+
+def _season(name: str, keys: Array, plants: env.EnvParams, q: Array, actions: Array, setup: config.Setup,
+            rules: dict, options: Options, alpha: float) -> tuple[Farm, Day, np.ndarray, env.EnvParams]:
+    """One season of strategy ``name`` on ``plants`` (N farms): the last day's farms, the days
+    (N, horizon) NumPy leaves, the stocking weighings (N, 2: mean, sd) and the final models."""
+    n, horizon = len(keys), setup.static.env.horizon
+    carry, sd = jax.vmap(partial(stocked, options=options))(keys, plants, q, actions)
+    firsts = np.stack([np.asarray(carry.w_hat), np.asarray(sd)], axis=1)
+    models = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x), (n, *jnp.shape(x))), setup.params.env)
+    lengths = _lengths(name, options, horizon)
+    run = {length: _segment(name, setup, rules, options, alpha, length) for length in set(lengths)}
+    pieces = []
+    for i, length in enumerate(lengths):
+        carry, days = run[length](carry, plants, models)
+        pieces.append(jax.tree_util.tree_map(np.asarray, days))
+        if i < len(lengths) - 1:
+            so_far = jax.tree_util.tree_map(lambda *x: np.concatenate(x, axis=1), *pieces)
+            models, _ = recalibrated(models, firsts, so_far, setup, options)
+    return carry, jax.tree_util.tree_map(lambda *x: np.concatenate(x, axis=1), *pieces), firsts, models
+
+
+def _scores(days: Day, plants: env.EnvParams, setup: config.Setup) -> dict:
+    w = np.concatenate([np.asarray(plants.w0, float)[:, None], days.w], axis=1)
+    found = metrics.summary(jnp.asarray(w), setup.params.env.w_ref[: setup.static.env.horizon + 1],
+                            jnp.asarray(days.ration))
+    return {k: np.asarray(v) for k, v in found.items()}
+
+
+def simulate(setup: config.Setup, q_tables: np.ndarray, scenario: disturbance.Scenario,
+             options: Options) -> tuple[dict, env.EnvParams]:
+    """Every strategy of ``options`` on the simulated farms: (name -> :class:`Result`), and the
+    farms' plants. Every strategy is judged on the last season's weighings; the learning tables
+    learn through the ``seasons`` before it, each farm keeping its table."""
+    check(options, setup)
+    cfg, nominal = setup.static.env, setup.params.env
+    key = jax.random.PRNGKey(options.seed)
+    plants = disturbance.draw(key, nominal, scenario, options.farms, cfg.system)
+    wanted = {SHIELD_FALLBACK if "shield" in s else SOLVED_FOR.get(s) for s in options.strategies}
+    found = advise.solved(setup, nominal, tuple(n for n in suite.NAMES if n in wanted))
+    rules = _rules(setup, found, options.band)
+    tables = jnp.asarray(np.asarray(q_tables)[np.arange(options.farms) % len(q_tables)])
+    alpha = float(setup.params.agent.alpha) if options.alpha is None else options.alpha
+    out = {}
+    for name in options.strategies:
+        n = options.mpc_farms if name.startswith("mpc") else options.farms
+        if n == 0:
+            continue
+        farms_n = jax.tree_util.tree_map(lambda x, n=n: x[:n], plants)
+        if name.startswith("table"):
+            q = tables[:n]
+            actions = jax.vmap(lambda t: robustness.deployed_actions(t, setup))(q)
+        else:
+            q, actions = jnp.zeros((n, 1, 1), jnp.float32), jnp.zeros((n, 1), jnp.int32)
+        t0 = time.perf_counter()
+        by_season = []
+        for k in range(options.seasons - (options.seasons if "online" in name else 1), options.seasons):
+            keys = jax.random.split(jax.random.fold_in(key, 1 + k), options.farms)[:n]  # the same for every strategy
+            carry, days, firsts, models = _season(name, keys, farms_n, q, actions, setup, rules, options, alpha)
+            q, actions = carry.q, carry.actions  # a learning table goes on learning next season
+            by_season.append(_scores(days, farms_n, setup))
+        outcome = robustness.Outcome(by_season[-1], time.perf_counter() - t0, n)
+        out[name] = Result(outcome, days, firsts, models, [float(np.median(x["mape"])) for x in by_season])
+    return out, plants
+
+
+class Result(NamedTuple):
+    """A strategy on the farms, in the last season."""
+
+    outcome: robustness.Outcome  # metrics over the farms
+    days: Day  # (N, horizon) NumPy leaves
+    firsts: np.ndarray  # (N, 2), the stocking weighings: mean, sd, g
+    models: env.EnvParams  # the farms' models at the season's end (refitted for mpc_recalibrated)
+    median_mape_by_season: list[float]  # % (one entry unless the strategy learns)
+
+
+def summarise(name: str, found: tuple, plants: env.EnvParams, target: float) -> dict:
+    """robustness.summarise's row of a strategy, with how often the shield acted, the estimate's
+    error and (recalibrated MPC) the fitted coefficients' error at the season's end."""
+    outcome, days, _, models, by_season = found
+    row = robustness.summarise(outcome, target)
+    if len(by_season) > 1:
+        row["median_mape_by_season"] = by_season
+    n = outcome.cages
+    true_w = np.concatenate([np.asarray(plants.w0[:n], float)[:, None], days.w[:, :-1]], axis=1)
+    row["estimate_error_pct"] = float(np.median(np.mean(np.abs(days.w_hat / true_w - 1.0), axis=1)) * 100)
+    if "shield" in name:
+        row["shield"] = {"restricted": float(np.mean(days.shield == 1)), "fallback": float(np.mean(days.shield == 2))}
+    if name == "mpc_recalibrated":
+        row["coefficient_error_pct"] = {k: float(np.median(np.abs(np.asarray(getattr(models.growth, k)) /
+                                                                  np.asarray(getattr(plants.growth, k)[:n]) - 1)) * 100)
+                                        for k in ("h", "kmin")}
+    return row
+
+
+def table(rows: dict[str, dict], label: str) -> str:
+    """One screen: per strategy the median and 5-95 % range of MAPE, median feed, the share within
+    5 % of the target, how often the shield acted and the estimate's median error."""
+    lines = [f"[aquajax] simulated farms under disturbance={label} (median, 5-95 % over farms):",
+             f"  {'strategy':<22}{'farms':>6}{'MAPE %':>9}{'5-95 %':>17}{'feed g':>9}{'within 5 %':>11}"
+             f"{'shield':>8}{'est. err %':>11}{'s':>7}"]
+    for name, r in rows.items():
+        m, acted = r["mape"], r.get("shield")
+        shield = f"{100 * (acted['restricted'] + acted['fallback']):.0f}%" if acted else "-"
+        lines.append(f"  {name:<22}{r['cages']:>6}{m['p50']:>9.2f}{m['p5']:>8.2f} - {m['p95']:<7.2f}"
+                     f"{r['total_food']['p50']:>9.1f}{100 * r['share_within_5pct']:>10.0f}%{shield:>8}"
+                     f"{r['estimate_error_pct']:>11.2f}{r['seconds']:>7.1f}")
+    return "\n".join(lines)
+
+
+def run(run_dir: Path, scenario_name: str, overrides: dict, options: Options) -> Path:
+    """Simulate the farms on a finished run; write farms.json and farms.png; return the directory."""
+    if scenario_name not in disturbance.NAMES:
+        raise ValueError(f"disturbance={scenario_name!r} is unknown; allowed: {list(disturbance.NAMES)}")
+    scenario = config.scenario(scenario_name, overrides)
+    setup, q = robustness.load_run(run_dir)
+    check(options, setup)
+    found, plants = simulate(setup, q, scenario, options)
+    target = float(np.asarray(setup.params.env.w_ref)[setup.static.env.horizon])
+    rows = {name: summarise(name, result, plants, target) for name, result in found.items()}
+    where = Path(run_dir) / "farms" / scenario_name
+    where.mkdir(parents=True, exist_ok=True)
+    payload = {"scenario": scenario._asdict(), "options": options._asdict(), "target_final_weight": target,
+               "strategies": rows}
+    (where / "farms.json").write_text(json.dumps(payload, indent=2) + "\n")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from aquajax import plots
+
+    plots.save(robustness.figure({k: v.outcome for k, v in found.items()}, scenario_name, target), where / "farms.png")
+    print(table(rows, scenario_name))
+    print(f"[aquajax] wrote {where / 'farms.json'} and farms.png")
+    return where
+
+
+SETTINGS = ("disturbance", "farms", "seed", "every", "n_weighed", "cv", "shield.band", "recalibrate", "mpc_farms",
+            "measured_water", "online.alpha", "seasons", "strategies")
+
+
+def parse(argv: list[str] | None) -> tuple[Path, str, dict, Options]:
+    parser = argparse.ArgumentParser(
+        prog="aquajax-farms", description="Whole seasons on simulated farms the policies do not know.",
+        epilog="example: aquajax-farms outputs/2026-12-18/10-00-00 farms=256 disturbance=all every=7 n_weighed=50")
+    parser.add_argument("run_dir", type=Path, help="a finished aquajax-train run directory (or a point_NNN/)")
+    parser.add_argument("settings", nargs="*", help=" ".join(f"{k}=..." for k in SETTINGS) + " disturbance.FIELD=V")
+    args = parser.parse_args(argv)
+    opts = cli_settings.key_values(args.settings, SETTINGS, ("disturbance.",))
+    fields = {k.split(".", 1)[1]: cli_settings.number(opts, k, float) for k in opts if k.startswith("disturbance.")}
+    d = Options()
+    options = Options(
+        farms=cli_settings.number(opts, "farms", int, d.farms), seed=cli_settings.number(opts, "seed", int, d.seed),
+        every=cli_settings.number(opts, "every", int, d.every),
+        n_weighed=cli_settings.number(opts, "n_weighed", int, d.n_weighed),
+        cv=cli_settings.number(opts, "cv", float, d.cv), band=cli_settings.number(opts, "shield.band", float, d.band),
+        recalibrate=cli_settings.number(opts, "recalibrate", int, d.recalibrate),
+        mpc_farms=cli_settings.number(opts, "mpc_farms", int, d.mpc_farms),
+        measured_water=cli_settings.flag(opts, "measured_water", d.measured_water),
+        alpha=cli_settings.number(opts, "online.alpha", float, d.alpha),
+        seasons=cli_settings.number(opts, "seasons", int, d.seasons),
+        strategies=tuple(x.strip() for x in opts["strategies"].split(",")) if "strategies" in opts else d.strategies)
+    return args.run_dir, opts.get("disturbance", "all"), fields, options
+
+
+def main(argv: list[str] | None = None) -> None:
+    try:
+        run_dir, name, fields, options = parse(argv)
+        run(run_dir, name, fields, options)
+    except ValueError as err:
+        print(f"aquajax-farms: error: {err}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()
