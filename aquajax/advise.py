@@ -39,7 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import calibrate, config, discretise, env, growth, online, policy, records, robustness
+from aquajax import calibrate, config, discretise, env, growth, online, policy, records, robustness, settings
 from aquajax.baselines import control, dp, farm, feedback, inverse, suite
 
 ADVISED = ("dp", "table_search", "dp_fine", "feedback", "inverse", "inverse_continuous", "mpc")
@@ -278,37 +278,20 @@ def parse(argv: list[str] | None) -> tuple[Path, dict]:
                         "[policy=A,B] [next=DAYS] [shield=true|false] [shield.band=X] [shield.fallback=NAME] "
                         "[online.alpha=X]")
     args = parser.parse_args(argv)
-    opts = {}
-    allowed = ("day", "weight", "records", "growth.calibration", "policy", "next", "shield", "shield.band",
-               "shield.fallback", "online.alpha")
-    for item in args.settings:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise ValueError(f"setting {item!r} must be key=value")
-        if key not in allowed:
-            raise ValueError(f"unknown setting {key!r}; allowed: {', '.join(allowed)}")
-        opts[key] = value
+    opts = settings.key_values(args.settings, ("day", "weight", "records", "growth.calibration", "policy", "next",
+                                               "shield", "shield.band", "shield.fallback", "online.alpha"))
     for needed in ("day", "weight"):
         if needed not in opts:
             raise ValueError(f"{needed}= is required (e.g. day=120 weight=150)")
     return args.run_dir, opts
 
 
-def _number(opts: dict, key: str, kind, default=None):
-    if key not in opts:
-        return default
-    try:
-        return kind(opts[key])
-    except ValueError:
-        raise ValueError(f"{key}={opts[key]!r} must be a {kind.__name__}") from None
-
-
 def run(run_dir: Path, opts: dict) -> dict:
     """Load the run, learn from the records if given, advise; write ``advice.json``; the advice."""
-    day, weight = _number(opts, "day", int), _number(opts, "weight", float)
+    day, weight = settings.number(opts, "day", int), settings.number(opts, "weight", float)
     default = Shield()
-    shield = Shield(on=opts.get("shield", "true").lower() not in ("false", "0", "no", "off"),
-                    band=_number(opts, "shield.band", float, default.band),
+    shield = Shield(on=settings.flag(opts, "shield", True),
+                    band=settings.number(opts, "shield.band", float, default.band),
                     fallback=opts.get("shield.fallback", default.fallback))
     if not 0 < shield.band < 1:
         raise ValueError(f"shield.band={shield.band} must be in (0, 1)")
@@ -322,12 +305,12 @@ def run(run_dir: Path, opts: dict) -> dict:
                              f"{preset!r}, the run's is {trained_on!r}")
         model = model._replace(growth=model.growth._replace(**{k: jnp.float32(v) for k, v in fitted.items()}))
         growth.validate(growth.GrowthParams(*(float(x) for x in model.growth)))
-    next_days = _number(opts, "next", int, 7)
+    next_days = settings.number(opts, "next", int, 7)
     learnt = None
     if "records" in opts:
         rec = records.load(opts["records"])
-        next_days = _number(opts, "next", int, online.weighing_interval(rec))
-        q, learnt = online.learn(setup, q, rec, model, _number(opts, "online.alpha", float, None))
+        next_days = settings.number(opts, "next", int, online.weighing_interval(rec))
+        q, learnt = online.learn(setup, q, rec, model, settings.number(opts, "online.alpha", float, None))
         online.write(Path(run_dir) / "online", q, learnt)
     names = tuple(opts["policy"].split(",")) if "policy" in opts else None
     advice = advise(setup, q, model, day, weight, next_days, names, shield)

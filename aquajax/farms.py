@@ -17,19 +17,26 @@ the maximal ration). Strategies (``strategies=a,b``; default all):
 - ``table_shield``: the same inside the safety band of :func:`aquajax.advise.shielded_controls`
   (``band``, default 5 %, checked at the next weighing, falling back to the fine DP);
 - ``table_online``: the tables learning from each farm's weighings and rations
-  (:mod:`aquajax.online`, greedy, after every weighing);
+  (:mod:`aquajax.online`, greedy, after every weighing), through ``seasons`` seasons on the same
+  farm (its fish restocked, its table kept): a weighing judges the days before it, states (week,
+  weight class) the farm has already left, so what a table learns shows in the next season;
 - ``table_online_shield``: both, what ``aquajax-advise records=...`` does on a farm;
 - ``mpc``: MPC re-planned daily from the estimate on the run's nominal model;
 - ``mpc_recalibrated``: MPC on the model refitted to the farm's records
-  (:func:`aquajax.calibrate.calibrate`, ``h`` and ``kmin``) every ``recalibrate`` days;
+  (:func:`aquajax.calibrate.calibrate`, of ``refit``: ``h`` and ``kmin`` by default) every
+  ``recalibrate`` days;
 - ``feedback``, ``inverse``, ``dp_fine``: the weighing-driven chart, the one-step inverse and the
   fine DP of the run's baselines, on the estimate.
 
-MPC runs on the first ``mpc_farms`` farms (one farm after the other, as in
-:mod:`aquajax.robustness`). Writes ``RUN_DIR/farms/<scenario>/farms.json`` (per strategy the
-distribution over farms of MAPE, final weight, feed and FCR, the share within 5 % of the target
-final weight, how often the shield restricted the table or fell back, and the estimate's error)
-and ``farms.png``, and prints a table. Only daily decisions (``env.step_days=1``) are supported.
+Every strategy is judged on the last season (the same weighings' noise for all); the tables
+deploy as the run does, or by ``unvisited=argmax|nearest`` (:mod:`aquajax.policy`). MPC runs on
+the first ``mpc_farms`` farms (one farm after the other, as in :mod:`aquajax.robustness`); a
+farm's refit that the calibration refuses keeps its model (counted). Writes
+``RUN_DIR/farms/<scenario>/farms.json`` (per strategy the distribution over farms of MAPE, final
+weight, feed and FCR, the share within 5 % of the target final weight, how often the shield
+restricted the table or fell back, the estimate's error, the median MAPE of each season of a
+learning table, the refitted coefficients' error) and ``farms.png``, and prints a table. Only
+daily decisions (``env.step_days=1``) are supported.
 """
 
 from __future__ import annotations
@@ -57,10 +64,11 @@ from aquajax import (
     growth,
     metrics,
     online,
+    policy,
     records,
     robustness,
+    settings,
 )
-from aquajax import settings as cli_settings
 from aquajax.baselines import farm, feedback, inverse, suite
 
 Array = jax.Array
@@ -81,10 +89,12 @@ class Options(NamedTuple):
     cv: float = 0.15  # coefficient of variation of the fish weights in a cage
     band: float = 0.05  # the shield's band: relative distance to the reference at the next weighing
     recalibrate: int = 28  # days between two calibrations of mpc_recalibrated
+    refit: tuple[str, ...] = ("h", "kmin")  # the coefficients mpc_recalibrated refits (calibrate.FITTABLE)
     mpc_farms: int = 16  # farms the two MPC strategies run on (the first ones)
     measured_water: bool = True  # the estimate between weighings steps the model in the day's measured water
     alpha: float | None = None  # online learning's step; None: the run's agent.alpha
     seasons: int = 1  # seasons the learning tables learn through (each farm keeps its table); the last is judged
+    unvisited: str | None = None  # what a table deploys where nothing was learnt (policy.RULES); None: the run's
     strategies: tuple[str, ...] = STRATEGIES
 
 
@@ -126,6 +136,10 @@ def check(options: Options, setup: config.Setup) -> None:
         raise ValueError(f"mpc_farms={options.mpc_farms} must be >= 0")
     if not 0 <= options.cv < 1 or not 0 < options.band < 1:
         raise ValueError(f"cv={options.cv} must be in [0, 1) and band={options.band} in (0, 1)")
+    if not options.refit or any(name not in calibrate.FITTABLE for name in options.refit):
+        raise ValueError(f"refit={','.join(options.refit)}: refit at least one of {','.join(calibrate.FITTABLE)}")
+    if options.unvisited is not None and options.unvisited not in policy.RULES:
+        raise ValueError(f"unvisited={options.unvisited!r} is unknown; allowed: {list(policy.RULES)}")
     if options.alpha is not None and not 0 < options.alpha <= 1:
         raise ValueError(f"alpha={options.alpha} must be in (0, 1]")
     unknown = [s for s in options.strategies if s not in STRATEGIES]
@@ -259,13 +273,13 @@ def farm_records(first: tuple[float, float], days: Day, first_day: int, n_weighe
 
 def recalibrated(models: env.EnvParams, firsts: np.ndarray, days: Day, setup: config.Setup,
                  options: Options) -> tuple[env.EnvParams, int]:
-    """``models`` (N farms) with ``h`` and ``kmin`` refitted to each farm's records so far
+    """``models`` (N farms) with ``options.refit`` refitted to each farm's records so far
     (:func:`aquajax.calibrate.calibrate` from the run's nominal coefficients, the ones it cannot
     identify held there); a farm whose records the fit rejects keeps its model. And how many
     were rejected."""
     base = growth.GrowthParams(*(float(x) for x in setup.params.env.growth))
     first_day = int(np.asarray(setup.reference.day)[0])
-    fitted = {name: np.asarray(getattr(models.growth, name), np.float32).copy() for name in ("h", "kmin")}
+    fitted = {name: np.asarray(getattr(models.growth, name), np.float32).copy() for name in options.refit}
     horizon = setup.static.env.horizon
     shape = (horizon + 1, horizon // options.every + 1)  # one compiled fit for every month's records
     rejected = 0
@@ -273,7 +287,7 @@ def recalibrated(models: env.EnvParams, firsts: np.ndarray, days: Day, setup: co
         rec = farm_records(tuple(firsts[i]), jax.tree_util.tree_map(lambda x, i=i: np.asarray(x[i], float), days),
                            first_day, options.n_weighed, f"simulated farm {i}")
         try:
-            result = calibrate.calibrate(rec, calibrate.Options(fit=("h", "kmin")), base=base, padded_to=shape)
+            result = calibrate.calibrate(rec, calibrate.Options(fit=options.refit), base=base, padded_to=shape)
         except ValueError:
             rejected += 1
             continue
@@ -291,23 +305,25 @@ def _lengths(name: str, options: Options, horizon: int) -> list[int]:
 
 
 def _season(name: str, keys: Array, plants: env.EnvParams, q: Array, actions: Array, setup: config.Setup,
-            rules: dict, options: Options, alpha: float) -> tuple[Farm, Day, np.ndarray, env.EnvParams]:
+            rules: dict, options: Options, alpha: float) -> tuple[Farm, Day, np.ndarray, env.EnvParams, int]:
     """One season of strategy ``name`` on ``plants`` (N farms): the last day's farms, the days
-    (N, horizon) NumPy leaves, the stocking weighings (N, 2: mean, sd) and the final models."""
+    (N, horizon) NumPy leaves, the stocking weighings (N, 2: mean, sd), the final models and how
+    many refits the calibration refused."""
     n, horizon = len(keys), setup.static.env.horizon
     carry, sd = jax.vmap(partial(stocked, options=options))(keys, plants, q, actions)
     firsts = np.stack([np.asarray(carry.w_hat), np.asarray(sd)], axis=1)
     models = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x), (n, *jnp.shape(x))), setup.params.env)
     lengths = _lengths(name, options, horizon)
     run = {length: _segment(name, setup, rules, options, alpha, length) for length in set(lengths)}
-    pieces = []
+    pieces, refused = [], 0
     for i, length in enumerate(lengths):
         carry, days = run[length](carry, plants, models)
         pieces.append(jax.tree_util.tree_map(np.asarray, days))
         if i < len(lengths) - 1:
             so_far = jax.tree_util.tree_map(lambda *x: np.concatenate(x, axis=1), *pieces)
-            models, _ = recalibrated(models, firsts, so_far, setup, options)
-    return carry, jax.tree_util.tree_map(lambda *x: np.concatenate(x, axis=1), *pieces), firsts, models
+            models, rejected = recalibrated(models, firsts, so_far, setup, options)
+            refused += rejected
+    return carry, jax.tree_util.tree_map(lambda *x: np.concatenate(x, axis=1), *pieces), firsts, models, refused
 
 
 def _scores(days: Day, plants: env.EnvParams, setup: config.Setup) -> dict:
@@ -323,6 +339,9 @@ def simulate(setup: config.Setup, q_tables: np.ndarray, scenario: disturbance.Sc
     farms' plants. Every strategy is judged on the last season's weighings; the learning tables
     learn through the ``seasons`` before it, each farm keeping its table."""
     check(options, setup)
+    if options.unvisited is not None:
+        setup = setup._replace(unvisited=options.unvisited)
+        config.check_warm_start(setup, "unvisited")  # a warm-started table deploys its argmax
     cfg, nominal = setup.static.env, setup.params.env
     key = jax.random.PRNGKey(options.seed)
     plants = disturbance.draw(key, nominal, scenario, options.farms, cfg.system)
@@ -346,11 +365,12 @@ def simulate(setup: config.Setup, q_tables: np.ndarray, scenario: disturbance.Sc
         by_season = []
         for k in range(options.seasons - (options.seasons if "online" in name else 1), options.seasons):
             keys = jax.random.split(jax.random.fold_in(key, 1 + k), options.farms)[:n]  # the same for every strategy
-            carry, days, firsts, models = _season(name, keys, farms_n, q, actions, setup, rules, options, alpha)
+            carry, days, firsts, models, refused = _season(name, keys, farms_n, q, actions, setup, rules, options,
+                                                           alpha)
             q, actions = carry.q, carry.actions  # a learning table goes on learning next season
             by_season.append(_scores(days, farms_n, setup))
         outcome = robustness.Outcome(by_season[-1], time.perf_counter() - t0, n)
-        out[name] = Result(outcome, days, firsts, models, [float(np.median(x["mape"])) for x in by_season])
+        out[name] = Result(outcome, days, firsts, models, [float(np.median(x["mape"])) for x in by_season], refused)
     return out, plants
 
 
@@ -362,12 +382,13 @@ class Result(NamedTuple):
     firsts: np.ndarray  # (N, 2), the stocking weighings: mean, sd, g
     models: env.EnvParams  # the farms' models at the season's end (refitted for mpc_recalibrated)
     median_mape_by_season: list[float]  # % (one entry unless the strategy learns)
+    refits_refused: int  # mpc_recalibrated: refits the calibration refused (the farm kept its model)
 
 
-def summarise(name: str, found: tuple, plants: env.EnvParams, target: float) -> dict:
+def summarise(name: str, found: Result, plants: env.EnvParams, target: float, nominal: growth.GrowthParams) -> dict:
     """robustness.summarise's row of a strategy, with how often the shield acted, the estimate's
     error and (recalibrated MPC) the fitted coefficients' error at the season's end."""
-    outcome, days, _, models, by_season = found
+    outcome, days, _, models, by_season, refused = found
     row = robustness.summarise(outcome, target)
     if len(by_season) > 1:
         row["median_mape_by_season"] = by_season
@@ -377,9 +398,12 @@ def summarise(name: str, found: tuple, plants: env.EnvParams, target: float) -> 
     if "shield" in name:
         row["shield"] = {"restricted": float(np.mean(days.shield == 1)), "fallback": float(np.mean(days.shield == 2))}
     if name == "mpc_recalibrated":
-        row["coefficient_error_pct"] = {k: float(np.median(np.abs(np.asarray(getattr(models.growth, k)) /
-                                                                  np.asarray(getattr(plants.growth, k)[:n]) - 1)) * 100)
-                                        for k in ("h", "kmin")}
+        row["refits_refused"] = refused
+        def error(values, k):  # median over the farms of |value / true - 1|, %
+            return float(np.median(np.abs(np.asarray(values) / np.asarray(getattr(plants.growth, k)[:n]) - 1)) * 100)
+
+        row["coefficient_error_pct"] = {k: error(getattr(models.growth, k), k) for k in ("h", "kmin")}
+        row["nominal_coefficient_error_pct"] = {k: error(getattr(nominal, k), k) for k in ("h", "kmin")}
     return row
 
 
@@ -407,7 +431,7 @@ def run(run_dir: Path, scenario_name: str, overrides: dict, options: Options) ->
     check(options, setup)
     found, plants = simulate(setup, q, scenario, options)
     target = float(np.asarray(setup.params.env.w_ref)[setup.static.env.horizon])
-    rows = {name: summarise(name, result, plants, target) for name, result in found.items()}
+    rows = {name: summarise(name, result, plants, target, setup.params.env.growth) for name, result in found.items()}
     where = Path(run_dir) / "farms" / scenario_name
     where.mkdir(parents=True, exist_ok=True)
     payload = {"scenario": scenario._asdict(), "options": options._asdict(), "target_final_weight": target,
@@ -425,7 +449,7 @@ def run(run_dir: Path, scenario_name: str, overrides: dict, options: Options) ->
 
 
 SETTINGS = ("disturbance", "farms", "seed", "every", "n_weighed", "cv", "shield.band", "recalibrate", "mpc_farms",
-            "measured_water", "online.alpha", "seasons", "strategies")
+            "measured_water", "online.alpha", "seasons", "unvisited", "refit", "strategies")
 
 
 def parse(argv: list[str] | None) -> tuple[Path, str, dict, Options]:
@@ -435,21 +459,26 @@ def parse(argv: list[str] | None) -> tuple[Path, str, dict, Options]:
     parser.add_argument("run_dir", type=Path, help="a finished aquajax-train run directory (or a point_NNN/)")
     parser.add_argument("settings", nargs="*", help=" ".join(f"{k}=..." for k in SETTINGS) + " disturbance.FIELD=V")
     args = parser.parse_args(argv)
-    opts = cli_settings.key_values(args.settings, SETTINGS, ("disturbance.",))
-    fields = {k.split(".", 1)[1]: cli_settings.number(opts, k, float) for k in opts if k.startswith("disturbance.")}
+    opts = settings.key_values(args.settings, SETTINGS, ("disturbance.",))
+    fields = {k.split(".", 1)[1]: settings.number(opts, k, float) for k in opts if k.startswith("disturbance.")}
     d = Options()
     options = Options(
-        farms=cli_settings.number(opts, "farms", int, d.farms), seed=cli_settings.number(opts, "seed", int, d.seed),
-        every=cli_settings.number(opts, "every", int, d.every),
-        n_weighed=cli_settings.number(opts, "n_weighed", int, d.n_weighed),
-        cv=cli_settings.number(opts, "cv", float, d.cv), band=cli_settings.number(opts, "shield.band", float, d.band),
-        recalibrate=cli_settings.number(opts, "recalibrate", int, d.recalibrate),
-        mpc_farms=cli_settings.number(opts, "mpc_farms", int, d.mpc_farms),
-        measured_water=cli_settings.flag(opts, "measured_water", d.measured_water),
-        alpha=cli_settings.number(opts, "online.alpha", float, d.alpha),
-        seasons=cli_settings.number(opts, "seasons", int, d.seasons),
-        strategies=tuple(x.strip() for x in opts["strategies"].split(",")) if "strategies" in opts else d.strategies)
+        farms=settings.number(opts, "farms", int, d.farms), seed=settings.number(opts, "seed", int, d.seed),
+        every=settings.number(opts, "every", int, d.every),
+        n_weighed=settings.number(opts, "n_weighed", int, d.n_weighed),
+        cv=settings.number(opts, "cv", float, d.cv), band=settings.number(opts, "shield.band", float, d.band),
+        recalibrate=settings.number(opts, "recalibrate", int, d.recalibrate),
+        mpc_farms=settings.number(opts, "mpc_farms", int, d.mpc_farms),
+        measured_water=settings.flag(opts, "measured_water", d.measured_water),
+        alpha=settings.number(opts, "online.alpha", float, d.alpha),
+        seasons=settings.number(opts, "seasons", int, d.seasons), unvisited=opts.get("unvisited", d.unvisited),
+        refit=_names(opts["refit"]) if "refit" in opts else d.refit,
+        strategies=_names(opts["strategies"]) if "strategies" in opts else d.strategies)
     return args.run_dir, opts.get("disturbance", "all"), fields, options
+
+
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(x.strip() for x in text.strip().strip("[]").split(",") if x.strip())
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -39,7 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import config, disturbance, env, evaluate, forcing, metrics, policy, qlearning
+from aquajax import config, disturbance, env, evaluate, forcing, metrics, policy, qlearning, settings
 from aquajax.baselines import control, dp, farm, feedback, inverse, suite
 
 PERCENTILES = (5, 25, 50, 75, 95)
@@ -311,25 +311,13 @@ def _parse(argv: list[str] | None):
     parser.add_argument("settings", nargs="*", help="disturbance=NAME cages=N seed=S mpc_cages=M "
                         "unvisited=nearest|argmax forcing=WATER.csv disturbance.FIELD=V")
     args = parser.parse_args(argv)
-    opts = {"disturbance": "all", "cages": "4096", "seed": "0", "mpc_cages": "32", "unvisited": None,
-            "forcing": None}
-    fields = {}
-    for item in args.settings:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise ValueError(f"setting {item!r} must be key=value")
-        if key.startswith("disturbance."):
-            fields[key.split(".", 1)[1]] = float(value)
-        elif key in opts:
-            opts[key] = value
-        else:
-            raise ValueError(f"unknown setting {key!r}; allowed: {sorted(opts)} or disturbance.<field>")
-    try:
-        numbers = {k: int(opts[k]) for k in ("cages", "seed", "mpc_cages")}
-    except ValueError as err:
-        raise ValueError(f"cages, seed and mpc_cages must be whole numbers ({err})") from None
-    return args.run_dir, opts["disturbance"], fields, dict(numbers, unvisited=opts["unvisited"],
-                                                           forcing=opts["forcing"])
+    opts = settings.key_values(args.settings, ("disturbance", "cages", "seed", "mpc_cages", "unvisited", "forcing"),
+                               ("disturbance.",))
+    fields = {k.split(".", 1)[1]: settings.number(opts, k, float) for k in opts if k.startswith("disturbance.")}
+    numbers = {k: settings.number(opts, k, int, default) for k, default in (("cages", 4096), ("seed", 0),
+                                                                              ("mpc_cages", 32))}
+    return args.run_dir, opts.get("disturbance", "all"), fields, dict(numbers, unvisited=opts.get("unvisited"),
+                                                                      forcing=opts.get("forcing"))
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -27,6 +27,7 @@ def test_noise_free_records_give_back_the_coefficients(tmp_path):
     assert len(result["weighings"]) == 16 and result["dof"] == 13  # 15 residuals, 2 coefficients
 
 
+@pytest.mark.slow  # 11 s: make test-all
 def test_padding_the_records_changes_nothing_but_the_programs_shape(tmp_path):
     rec = records.load(_records(tmp_path, n_weighed=50, cv=0.1, seed=3))
     plain, padded = calibrate.calibrate(rec), calibrate.calibrate(rec, padded_to=(260, 30))

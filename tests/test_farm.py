@@ -184,6 +184,7 @@ def _season(run_dir, strategies, scenario="all", **options):
     return setup, q, found, plants
 
 
+@pytest.mark.slow  # 24 s: make test-all
 def test_a_farm_seen_exactly_is_the_rollout_the_run_judges(run_dir):
     """With the nominal fish, exact weighings and the water measured, the estimate is the truth and
     each strategy's season is its rollout on the nominal model."""
@@ -222,7 +223,7 @@ def test_recalibration_brings_each_farms_h_towards_its_own(run_dir):
     """Refitting to a farm's weighings: the fitted h is nearer the farm's true h than the nominal one."""
     setup, _, found, plants = _season(run_dir, ("dp_fine",), scenario="coefficients", farms=6, n_weighed=200,
                                       cv=0.1, every=5)
-    _, days, firsts, models, _ = found["dp_fine"]
+    _, days, firsts, models, _, _ = found["dp_fine"]
     fitted, rejected = farms.recalibrated(models, firsts, days, setup, farms.Options(n_weighed=200, every=5))
     assert rejected == 0
     true_h, nominal_h = np.asarray(plants.growth.h), float(setup.params.env.growth.h)
@@ -251,6 +252,7 @@ def _parsed(run_dir, argv):
     return run, name, fields, options
 
 
+@pytest.mark.slow  # 27 s (two strategies compiled, the figure drawn): make test-all
 def test_the_command_writes_the_strategies_table(run_dir, capsys):
     farms.main([str(run_dir), "farms=4", "mpc_farms=0", "strategies=table,mpc,inverse"])
     written = json.loads((run_dir / "farms" / "all" / "farms.json").read_text())
@@ -270,7 +272,7 @@ def test_mpc_on_a_recalibrated_model_runs_the_season(run_dir):
         assert found[name].outcome.cages == 2 and np.all(np.isfinite(found[name].days.w))
     h = np.asarray(found["mpc_recalibrated"].models.growth.h)
     assert not np.allclose(h, float(setup.params.env.growth.h))  # refitted, not the nominal model
-    row = farms.summarise("mpc_recalibrated", found["mpc_recalibrated"], plants, 100.0)
+    row = farms.summarise("mpc_recalibrated", found["mpc_recalibrated"], plants, 100.0, setup.params.env.growth)
     assert set(row["coefficient_error_pct"]) == {"h", "kmin"}
 
 
