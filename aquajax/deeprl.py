@@ -1,0 +1,197 @@
+"""Deep RL on the same fish: rejax's agents (PPO, DQN, SAC) on aquajax's cage and tank systems.
+
+    from aquajax import config, deeprl
+    setup = config.resolve(config.compose([]))                 # any aquajax-train overrides
+    fish = deeprl.Fish(setup.static.env, setup.params.env, deeprl.Observation(), continuous=False)
+    agent = deeprl.agent("ppo", fish, {"total_timesteps": 200_000})
+    states = deeprl.train(agent, seeds=2, seed=0)             # every seed in one jitted vmap
+    rollouts = deeprl.rollouts(agent, states, fish, setup.params.env)   # the deterministic policy's
+
+`rejax <https://github.com/keraJLi/rejax>`_ trains gymnax environments in pure JAX. It reads the
+pre-1.0 gymnax step (``obs, state, reward, done, info``: five values, one ``done``) and
+``env_params.max_steps_in_episode``; :class:`Fish` gives it both, on :func:`aquajax.env.step`'s
+dynamics and reward, with observations a network can read (:class:`Observation`: scaled to about
+[0, 1]) and either the learner's action grid (``Discrete``) or a continuous feeding level (and
+tank temperature) within the grid's bounds (``Box``; an action outside is clipped before the model
+sees it). Install the extra with ``pip install -e '.[deeprl]'``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from aquajax import env, evaluate, growth
+
+try:
+    from flax import struct
+    from gymnax.environments import environment as gx_environment
+    from gymnax.environments import spaces
+except ImportError as error:  # pragma: no cover - exercised only without the extra
+    raise ImportError("aquajax.deeprl needs rejax: pip install -e '.[deeprl]'") from error
+
+Array = jax.Array
+AGENTS = ("ppo", "dqn", "sac")
+DISCRETE_ONLY = ("dqn",)  # agents of the action grid only
+
+
+class Observation(NamedTuple):
+    """What the agent sees each day (a static choice of the run)."""
+
+    water: bool = False  # add the day's water, as the model weighs it: (T - Topt) / (Tmax - Tmin), sigma(DO), v(UIA)
+
+
+@struct.dataclass
+class FishParams:
+    """rejax's ``env_params``: aquajax's parameters and the episode's length."""
+
+    env: env.EnvParams
+    max_steps_in_episode: int = struct.field(pytree_node=False, default=0)
+
+
+class Fish(gx_environment.Environment):
+    """One aquajax system as a gymnax environment of the five-value step rejax calls.
+
+    The observation is ``[w / w_top, t / horizon, w_ref / w_top]`` (``w_top`` the reference's
+    largest weight), with :class:`Observation`'s additions. Episodes end as the env's
+    (:func:`aquajax.env.episode_over`) and auto-reset to stocking."""
+
+    def __init__(self, config: env.EnvConfig, params: env.EnvParams, observation: Observation | None = None,
+                 continuous: bool = False):
+        super().__init__()
+        env.check_config(config)
+        self.config, self.continuous = config, continuous
+        self.observation = Observation() if observation is None else observation
+        self._params = FishParams(env=params, max_steps_in_episode=config.horizon)
+
+    @property
+    def default_params(self) -> FishParams:
+        """rejax's ``env_params``: the run's parameters (unbatched) and the culture period."""
+        return self._params
+
+    def observe_state(self, state: env.EnvState, params: env.EnvParams) -> Array:
+        """The observation vector (float32) of ``state``."""
+        top = jnp.max(params.w_ref)
+        t = jnp.minimum(state.t, params.w_ref.shape[-1] - 1)
+        parts = [state.w / top, state.t / self.config.horizon, params.w_ref[t] / top]
+        if self.observation.water:
+            g = params.growth
+            T = env.exogenous_temperature(state, params)
+            DO, UIA = env.water(state, params)
+            parts += [(T - g.Topt) / (g.Tmax - g.Tmin), growth.sigma(DO, g), growth.v(UIA, g)]
+        return jnp.stack([jnp.asarray(x, jnp.float32) for x in parts])
+
+    def controls(self, action: Array, state: env.EnvState, params: env.EnvParams) -> tuple[Array, Array]:
+        """(feeding level, temperature degC) of ``action``: a grid index, or a continuous
+        ``[f]`` (``[f, T]`` for tanks) clipped to the grid's bounds."""
+        if not self.continuous:
+            return env.controls(action, state, params, self.config)
+        action = jnp.atleast_1d(action)
+        f = jnp.clip(action[0], params.feed_levels[0], params.feed_levels[-1])
+        if self.config.system == "tank":
+            return f, jnp.clip(action[1], params.temperatures[0], params.temperatures[-1])
+        return f, env.exogenous_temperature(state, params)
+
+    def step_env(self, key: Array, state: env.EnvState, action: Array, params: FishParams):
+        f, T = self.controls(action, state, params.env)
+        _, nxt, reward, done, info = env.apply_controls(state, f, T, params.env, self.config)
+        extra = {"f": info.f, "T": info.T, "ration": info.ration, "error": info.error}
+        return self.observe_state(nxt, params.env), nxt, reward, done, extra
+
+    def reset_env(self, key: Array, params: FishParams):
+        _, state = env.reset(key, params.env)
+        return self.observe_state(state, params.env), state
+
+    def step(self, key: Array, state: env.EnvState, action: Array, params: FishParams):
+        """``(obs, state, reward, done, info)``, reset to stocking where ``done``."""
+        obs, nxt, reward, done, info = self.step_env(key, state, action, params)
+        obs_reset, reset = self.reset_env(key, params)
+        nxt = jax.tree_util.tree_map(lambda a, b: jnp.where(done, a, b), reset, nxt)
+        return jnp.where(done, obs_reset, obs), nxt, reward, done, info
+
+    def reset(self, key: Array, params: FishParams):
+        return self.reset_env(key, params)
+
+    @property
+    def name(self) -> str:
+        return f"aquajax-{self.config.system}"
+
+    @property
+    def num_actions(self) -> int:
+        return self.config.n_actions
+
+    def action_space(self, params: FishParams | None = None):
+        """The grid's ``Discrete(n_actions)``, or a ``Box`` of the feeding level (and tank temperature)."""
+        if not self.continuous:
+            return spaces.Discrete(self.config.n_actions)
+        if params is None:
+            raise ValueError("a continuous action space needs the params (its bounds)")
+        p = params.env
+        low, high = [p.feed_levels[0]], [p.feed_levels[-1]]
+        if self.config.system == "tank":
+            low, high = low + [p.temperatures[0]], high + [p.temperatures[-1]]
+        return spaces.Box(jnp.asarray(low, jnp.float32), jnp.asarray(high, jnp.float32), (len(low),), jnp.float32)
+
+    def observation_space(self, params: FishParams):
+        size = 3 + 3 * self.observation.water
+        return spaces.Box(-jnp.inf, jnp.inf, (size,), jnp.float32)
+
+
+def _rejax():
+    try:
+        import rejax
+    except ImportError:
+        raise ValueError("deep RL learners need rejax: pip install -e '.[deeprl]'") from None
+    return rejax
+
+
+def agent(name: str, fish: Fish, settings: dict[str, Any]):
+    """rejax's agent ``name`` (:data:`AGENTS`) on ``fish`` with ``settings`` (rejax's keywords)."""
+    if name not in AGENTS:
+        raise ValueError(f"learner={name!r} is not a deep RL agent; allowed: {', '.join(AGENTS)}")
+    if name in DISCRETE_ONLY and fish.continuous:
+        raise ValueError(f"learner={name} needs the discrete action grid (learner.continuous=false)")
+    return _rejax().get_algo(name).create(env=fish, env_params=fish.default_params, **settings)
+
+
+def train(algo, seeds: int, seed: int):
+    """Train ``seeds`` independent agents (seed i from ``fold_in(PRNGKey(seed), i)``) in one
+    jitted ``vmap``; their train states (leading axis ``seeds``)."""
+    keys = jax.vmap(lambda i: jax.random.fold_in(jax.random.PRNGKey(seed), i))(jnp.arange(seeds))
+    return jax.jit(jax.vmap(lambda k: algo.train(k)[0]))(keys)
+
+
+def deterministic_act(algo, ts):
+    """obs -> the agent's action without sampling: DQN's greedy Q action; an actor's most probable
+    grid action, its Gaussian's mean, or (SAC's squashed Gaussian) the mean's squashed image."""
+    def mode(module, obs):
+        dist = module._action_dist(obs)
+        if hasattr(module, "bij"):  # rejax's SquashedGaussianPolicy
+            return module.action_loc + jnp.tanh(dist.mode()) * module.action_scale
+        return dist.mode()
+
+    def act(obs):
+        if getattr(algo, "normalize_observations", False):
+            obs = algo.normalize_obs(ts.obs_rms_state, obs)
+        if type(algo).__name__ == "DQN":
+            return jnp.argmax(algo.agent.apply(ts.q_ts.params, obs[None]), axis=-1)[0]
+        return algo.actor.apply(ts.actor_ts.params, obs[None], method=mode)[0]
+
+    return act
+
+
+def rollouts(algo, states, fish: Fish, params: env.EnvParams):
+    """Each seed's deterministic policy over the culture period (:class:`aquajax.evaluate.Rollout`,
+    leaves with a leading seed axis)."""
+    def one(ts):
+        act = deterministic_act(algo, ts)
+
+        def decide(memory, state):
+            f, T = fish.controls(act(fish.observe_state(state, params)), state, params)
+            return memory, f, T
+
+        return evaluate.control_rollout(decide, None, params, fish.config)[0]
+
+    return jax.jit(jax.vmap(one))(states)
