@@ -27,8 +27,9 @@ from aquajax import env, evaluate, growth
 
 try:
     from flax import struct
-    from gymnax.environments import environment as gx_environment
     from gymnax.environments import spaces
+
+    from aquajax import gymnax_env
 except ImportError as error:  # pragma: no cover - exercised only without the extra
     raise ImportError("aquajax.deeprl needs rejax: pip install -e '.[deeprl]'") from error
 
@@ -51,8 +52,9 @@ class FishParams:
     max_steps_in_episode: int = struct.field(pytree_node=False, default=0)
 
 
-class Fish(gx_environment.Environment):
-    """One aquajax system as a gymnax environment of the five-value step rejax calls.
+class Fish(gymnax_env.FishGrowth):
+    """One aquajax system as a gymnax environment of the five-value step rejax calls (the
+    gymnax 1.0 one of :class:`aquajax.gymnax_env.FishGrowth` returns six).
 
     The observation is ``[w / w_top, t / horizon, w_ref / w_top]`` (``w_top`` the reference's
     largest weight), with :class:`Observation`'s additions. Episodes end as the env's
@@ -60,9 +62,8 @@ class Fish(gx_environment.Environment):
 
     def __init__(self, config: env.EnvConfig, params: env.EnvParams, observation: Observation | None = None,
                  continuous: bool = False):
-        super().__init__()
-        env.check_config(config)
-        self.config, self.continuous = config, continuous
+        super().__init__(config, params)
+        self.continuous = continuous
         self.observation = Observation() if observation is None else observation
         self._params = FishParams(env=params, max_steps_in_episode=config.horizon)
 
@@ -114,13 +115,14 @@ class Fish(gx_environment.Environment):
     def reset(self, key: Array, params: FishParams):
         return self.reset_env(key, params)
 
-    @property
-    def name(self) -> str:
-        return f"aquajax-{self.config.system}"
+    def get_obs(self, state: env.EnvState, params: FishParams | None = None, key: Array | None = None) -> Array:
+        return self.observe_state(state, (self.default_params if params is None else params).env)
 
-    @property
-    def num_actions(self) -> int:
-        return self.config.n_actions
+    def is_terminated(self, state: env.EnvState, params: FishParams) -> Array:
+        return super().is_terminated(state, params.env)
+
+    def is_truncated(self, state: env.EnvState, params: FishParams) -> Array:
+        return super().is_truncated(state, params.env)
 
     def action_space(self, params: FishParams | None = None):
         """The grid's ``Discrete(n_actions)``, or a ``Box`` of the feeding level (and tank temperature)."""
