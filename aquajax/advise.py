@@ -120,8 +120,7 @@ def solved(setup: config.Setup, model: env.EnvParams, names: tuple[str, ...]) ->
         return {}
     one_point = jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], model)
     return suite.run(setup.baselines._replace(names=wanted), one_point, jnp.asarray(setup.params.agent.gamma)[None],
-                     setup.static.env, setup.static.grid,
-                     setup.static.episode_end, setup.static.max_steps)
+                     setup.static.env, setup.static.grid, setup.static.episode_end, setup.static.max_steps)
 
 
 def fine_rule(result: suite.Result, model, cfg):
@@ -218,9 +217,9 @@ def _shielded(setup, q, state, action, fallback, model, steps, target, band):
     """(f, T, what the shield did: None, "restricted" or "fallback", the table's action advised or
     None) for a table's ``action`` (:func:`shielded_controls`)."""
     row = jnp.asarray(q)[discretise.state_index(state.w, state.t, setup.static.grid)]
-    found = jax.jit(shielded_controls, static_argnums=(3, 5, 6))(row, jnp.int32(action), state, fallback, model,
-                                                      setup.static.env, steps, jnp.int32(steps), target, band)
-    f, T, kind, advised = found
+    shield = jax.jit(shielded_controls, static_argnums=(3, 5, 6))
+    f, T, kind, advised = shield(row, jnp.int32(action), state, fallback, model, setup.static.env, steps,
+                                 jnp.int32(steps), target, band)
     return f, T, SHIELD_ACTS[int(kind)], None if int(advised) < 0 else int(advised)
 
 
@@ -228,7 +227,7 @@ SHIELD_ACTS = (None, "restricted", "fallback")  # what :func:`shielded_controls`
 
 
 def shielded_controls(q_row: jax.Array, action: jax.Array, state: env.EnvState, fallback, model: env.EnvParams,
-           cfg: env.EnvConfig, steps: int, n: jax.Array, target: jax.Array, band: float):
+                      cfg: env.EnvConfig, steps: int, n: jax.Array, target: jax.Array, band: float):
     """The shielded controls (pure; jittable): (f, T, kind, the action advised or -1).
 
     The actions allowed are those whose level (and temperature), held for ``n`` steps (at most

@@ -125,8 +125,9 @@ class Day(NamedTuple):
     shield: Array  # int32: -1 without a shield, else :data:`aquajax.advise.SHIELD_ACTS`'s index
 
 
-def check(options: Options, setup: config.Setup) -> None:
-    """Raise ValueError (one line, naming the setting) on settings the simulation cannot use."""
+def check(options: Options, setup: config.Setup | None = None) -> None:
+    """Raise ValueError (one line, naming the setting) on settings the simulation cannot use
+    (with ``setup``: on this run too)."""
     wholes = {"farms": options.farms, "every": options.every, "n_weighed": options.n_weighed,
               "recalibrate": options.recalibrate, "seasons": options.seasons}
     for name, value in wholes.items():
@@ -145,7 +146,7 @@ def check(options: Options, setup: config.Setup) -> None:
     unknown = [s for s in options.strategies if s not in STRATEGIES]
     if unknown or not options.strategies:
         raise ValueError(f"strategies={','.join(unknown)} unknown; allowed: {','.join(STRATEGIES)}")
-    step_days = float(np.asarray(setup.params.env.step_days))
+    step_days = 1.0 if setup is None else float(np.asarray(setup.params.env.step_days))
     if step_days != 1.0:
         raise ValueError(f"the run decides every env.step_days={step_days:g} days; simulated farms need "
                          f"daily decisions")
@@ -427,8 +428,8 @@ def run(run_dir: Path, scenario_name: str, overrides: dict, options: Options) ->
     if scenario_name not in disturbance.NAMES:
         raise ValueError(f"disturbance={scenario_name!r} is unknown; allowed: {list(disturbance.NAMES)}")
     scenario = config.scenario(scenario_name, overrides)
+    check(options)  # before loading the run
     setup, q = robustness.load_run(run_dir)
-    check(options, setup)
     found, plants = simulate(setup, q, scenario, options)
     target = float(np.asarray(setup.params.env.w_ref)[setup.static.env.horizon])
     rows = {name: summarise(name, result, plants, target, setup.params.env.growth) for name, result in found.items()}

@@ -59,6 +59,7 @@ def test_plan_gradient_is_the_autodiff_gradient(timing):
         assert float(jnp.max(jnp.abs(ours[1][0][-1]))) > 0 or t0 > 0  # the last day's feed counts
 
 
+@pytest.mark.slow  # 18 s: make test-all
 def test_oracle_agrees_with_scipy_on_a_short_horizon():
     params, cfg = _cage()
     plan = jax.jit(lambda p: control.oracle(p, cfg, EXACT))(params)
@@ -176,6 +177,7 @@ def test_fine_dp_beats_every_constant_action_and_the_table_dp():
     assert float(collected(table.q)) <= best + 1e-4
 
 
+@pytest.mark.slow  # 11 s: make test-all
 def test_table_search_never_loses_reward_and_finds_better_tables():
     params, cfg, grid, g = _table_setup()
     start = jnp.argmax(dp.solve_table(dp.table_model(params, cfg, grid, 4), g).q, axis=-1)

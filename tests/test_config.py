@@ -72,6 +72,7 @@ def test_the_learner_group_reaches_the_setup():
     assert config.describe(setup)["learner"] == "q_learning"
 
 
+@pytest.mark.slow  # 11 s: make test-all
 def test_experiments_and_presets_still_compose():
     for experiment in config.groups()["experiment"]:
         for mdp in config.groups()["mdp"]:

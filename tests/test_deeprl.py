@@ -18,6 +18,7 @@ def _fish(overrides=(), **kwargs):
     return setup, deeprl.Fish(setup.static.env, setup.params.env, **kwargs)
 
 
+@pytest.mark.slow  # 6 s: make test-all
 def test_the_adapter_steps_as_the_env_does():
     setup, fish = _fish()
     params, cfg = setup.params.env, setup.static.env

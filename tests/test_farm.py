@@ -232,7 +232,9 @@ def test_recalibration_brings_each_farms_h_towards_its_own(run_dir):
     assert np.median(after) < 0.5 * np.median(before), (after, before)
 
 
-def test_bad_farm_settings_are_one_line_errors(run_dir):
+def test_bad_farm_settings_are_one_line_errors(tmp_path):
+    """Refused before the run directory is read (``tmp_path`` is none)."""
+    run_dir = tmp_path
     for argv, message in (
             (["farms=0"], "farms=0 must be >= 1"),
             (["n_weighed=1"], "n_weighed=1 must be >= 2"),

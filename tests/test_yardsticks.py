@@ -111,6 +111,7 @@ def test_inverse_picks_the_least_feed_on_ties_and_predicts_with_the_nominal_mode
     assert float(on_slow.f[1]) > float(on_model.f[1])  # short of the reference: more feed
 
 
+@pytest.mark.slow  # 10 s: make test-all
 def test_switched_off_baselines_are_absent():
     setup, first = _first_point(["baselines=[oracle]", "reference.last_day=31"])
     assert setup.baselines.names == ("oracle",)
