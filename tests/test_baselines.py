@@ -137,7 +137,8 @@ def _plain_value_iteration(model: dp.TableModel, gamma, n_wbins, sweeps=2000):
     return q
 
 
-@pytest.mark.parametrize("gamma", [pytest.param(1.0, marks=pytest.mark.slow), 0.8])  # 1.0: 14 s
+@pytest.mark.slow  # 14-16 s each: make test-all
+@pytest.mark.parametrize("gamma", [1.0, 0.8])
 def test_table_dp_solves_the_sampled_mdp(gamma):
     params, cfg, grid, g = _table_setup(gamma=gamma)
     model = dp.table_model(params, cfg, grid, weights_per_bin=4)

@@ -75,6 +75,7 @@ def test_a_coefficient_the_weighings_barely_constrain_is_held_at_its_preset(tmp_
     assert c["h"]["identifiable"] and c["h"]["ci95"][0] < c["h"]["value"] < c["h"]["ci95"][1]
 
 
+@pytest.mark.slow  # 13 s: make test-all
 def test_a_flat_direction_is_reported_not_given_as_a_number(tmp_path):
     """h and rho enter the model only as their product: the records fix h * rho (and kmin), not h
     or rho alone."""

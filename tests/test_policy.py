@@ -53,6 +53,7 @@ def test_an_unknown_rule_is_a_one_line_error():
         config.resolve(config.compose(["evaluate.unvisited=first"]))
 
 
+@pytest.mark.slow  # 10 s: make test-all
 def test_a_trained_run_deploys_only_tried_actions_where_it_learnt():
     from aquajax import pipeline
 

@@ -15,6 +15,7 @@ def _setup(*overrides):
     return config.resolve(config.compose([*SHORT, *overrides]))
 
 
+@pytest.mark.slow  # 15 s: make test-all
 def test_a_dp_warm_start_begins_at_the_table_dp_and_deploys_its_policy():
     """Before any learning the tables are the table DP's action values, so they deploy its greedy
     policy and track as the DP baseline does."""
