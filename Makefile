@@ -1,7 +1,7 @@
 # aquajax: two commands on a fresh machine (Python 3.11 is all it needs).
 #   make run        set up .venv if missing, install, train the default experiment, print where the outputs are
 #   make test       same set-up, then the fast tier: in-process tests on small shapes, spread over the
-#                   cores by pytest-xdist (TEST_WORKERS=auto: one worker per core; 4.6 min on 2 quiet cores)
+#                   cores by pytest-xdist (TEST_WORKERS=auto: one worker per core; 4.2 min on 2 quiet cores)
 # and the others:
 #   make test-all   make test, then make test-e2e: the whole suite, no test run twice (what .ci/run runs)
 #   make test-e2e   the tests make test leaves out: e2e (each starts a process: the command lines, kill and
