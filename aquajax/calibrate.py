@@ -41,7 +41,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from aquajax import forcing, growth, records
+from aquajax import forcing, growth, records, settings
 
 FITTABLE = ("h", "kmin", "m", "n", "b", "a", "rho", "j", "kappa", "Topt", "Tmin", "Tmax")
 METHODS = ("lbfgs", "adam")
@@ -363,10 +363,6 @@ def figure(result: dict, out: Path) -> None:
     plt.close(fig)
 
 
-def _list(text: str) -> tuple[str, ...]:
-    return tuple(x.strip() for x in text.strip().strip("[]").split(",") if x.strip())
-
-
 def parse(argv: list[str] | None) -> tuple[Path, Options, Path]:
     parser = argparse.ArgumentParser(
         prog="aquajax-calibrate", description="Fit the growth model's coefficients to a farm's records.",
@@ -376,29 +372,17 @@ def parse(argv: list[str] | None) -> tuple[Path, Options, Path]:
     parser.add_argument("settings", nargs="*", help="fit=[h,kmin] growth=PRESET out=DIR method=lbfgs|adam steps=N "
                         "bounds=X learning_rate=X temperature=C DO=X UIA=X max_gap=DAYS")
     args = parser.parse_args(argv)
-    given, out = {}, Path("calibration")
     kinds = {"steps": int, "max_gap": int, "bounds": float, "learning_rate": float, "temperature": float,
              "DO": float, "UIA": float}
-    for item in args.settings:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise ValueError(f"setting {item!r} must be key=value")
-        if key == "out":
-            out = Path(value)
-        elif key == "fit":
-            given["fit"] = _list(value)
-        elif key == "growth":
-            given["preset"] = value
-        elif key == "method":
-            given["method"] = value
-        elif key in kinds:
-            try:
-                given[key] = kinds[key](value)
-            except ValueError:
-                raise ValueError(f"{key}={value!r} must be a {kinds[key].__name__}") from None
-        else:
-            raise ValueError(f"unknown setting {key!r}; allowed: fit, growth, out, method, {', '.join(kinds)}")
-    return args.records, Options(**given), out
+    opts = settings.key_values(args.settings, ("fit", "growth", "out", "method", *kinds))
+    given = {key: settings.number(opts, key, kind) for key, kind in kinds.items() if key in opts}
+    if "fit" in opts:
+        given["fit"] = settings.names(opts["fit"])
+    if "growth" in opts:
+        given["preset"] = opts["growth"]
+    if "method" in opts:
+        given["method"] = opts["method"]
+    return args.records, Options(**given), Path(opts.get("out", "calibration"))
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -75,7 +75,7 @@ Array = jax.Array
 
 STRATEGIES = ("table", "table_shield", "table_online", "table_online_shield", "mpc", "mpc_recalibrated",
               "feedback", "inverse", "dp_fine")
-SOLVED_FOR = {"feedback": "feedback", "dp_fine": "dp_fine"}  # the baseline solved on the nominal model first
+SOLVED_FIRST = ("feedback", "dp_fine")  # strategies whose baseline is solved on the nominal model first
 SHIELD_FALLBACK = "dp_fine"  # the model-based policy a shielded table falls back to
 
 
@@ -346,8 +346,8 @@ def simulate(setup: config.Setup, q_tables: np.ndarray, scenario: disturbance.Sc
     cfg, nominal = setup.static.env, setup.params.env
     key = jax.random.PRNGKey(options.seed)
     plants = disturbance.draw(key, nominal, scenario, options.farms, cfg.system)
-    wanted = {SHIELD_FALLBACK if "shield" in s else SOLVED_FOR.get(s) for s in options.strategies}
-    found = advise.solved(setup, nominal, tuple(n for n in suite.NAMES if n in wanted))
+    wanted = {SHIELD_FALLBACK if "shield" in s else s for s in options.strategies}
+    found = advise.solved(setup, nominal, tuple(n for n in suite.NAMES if n in wanted and n in SOLVED_FIRST))
     rules = _rules(setup, found, options.band)
     tables = jnp.asarray(np.asarray(q_tables)[np.arange(options.farms) % len(q_tables)])
     alpha = float(setup.params.agent.alpha) if options.alpha is None else options.alpha
@@ -473,13 +473,9 @@ def parse(argv: list[str] | None) -> tuple[Path, str, dict, Options]:
         measured_water=settings.flag(opts, "measured_water", d.measured_water),
         alpha=settings.number(opts, "online.alpha", float, d.alpha),
         seasons=settings.number(opts, "seasons", int, d.seasons), unvisited=opts.get("unvisited", d.unvisited),
-        refit=_names(opts["refit"]) if "refit" in opts else d.refit,
-        strategies=_names(opts["strategies"]) if "strategies" in opts else d.strategies)
+        refit=settings.names(opts["refit"]) if "refit" in opts else d.refit,
+        strategies=settings.names(opts["strategies"]) if "strategies" in opts else d.strategies)
     return args.run_dir, opts.get("disturbance", "all"), fields, options
-
-
-def _names(text: str) -> tuple[str, ...]:
-    return tuple(x.strip() for x in text.strip().strip("[]").split(",") if x.strip())
 
 
 def main(argv: list[str] | None = None) -> None:

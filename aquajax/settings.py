@@ -1,4 +1,4 @@
-"""``key=value`` settings of the commands that read a run directory (advise, farms, robustness)."""
+"""``key=value`` settings of the commands (advise, calibrate, farms, robustness)."""
 
 from __future__ import annotations
 
@@ -38,3 +38,8 @@ def flag(opts: dict[str, str], key: str, default: bool) -> bool:
     if text in ("false", "no", "off", "0"):
         return False
     raise ValueError(f"{key}={opts[key]!r} must be true or false")
+
+
+def names(text: str) -> tuple[str, ...]:
+    """The names of a list setting: ``a,b`` or ``[a,b]`` -> ("a", "b")."""
+    return tuple(x.strip() for x in text.strip().strip("[]").split(",") if x.strip())
