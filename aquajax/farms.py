@@ -197,10 +197,12 @@ def _rules(setup: config.Setup, found: dict, band: float):
             "mpc": mpc, "mpc_recalibrated": mpc, "feedback": weighing, "inverse": one_step, "dp_fine": fine}
 
 
-def _day(carry: Farm, plant: env.EnvParams, model: env.EnvParams, decide, learns: bool, setup: config.Setup,
-         options: Options, alpha: float):
-    """One day of a farm: decide on the estimate, feed the true fish, step the estimate, weigh if due
-    (and then learn, for the learning tables)."""
+def _day(carry: Farm, t: Array, plant: env.EnvParams, model: env.EnvParams, decide, learns: bool,
+         setup: config.Setup, options: Options, alpha: float):
+    """Day ``t`` of a farm: decide on the estimate, feed the true fish, step the estimate, weigh if
+    due (and then learn, for the learning tables). ``t`` is the scan's day, the same for every farm,
+    so the weighing and the learning are a ``lax.cond`` that runs on weighing days only, vmapped or
+    not."""
     cfg, every, fish = setup.static.env, options.every, carry.fish
     estimate = fish._replace(w=carry.w_hat)
     f, T, kind = decide(carry, estimate, model)
@@ -211,23 +213,25 @@ def _day(carry: Farm, plant: env.EnvParams, model: env.EnvParams, decide, learns
     _, fish_next, _, _, _ = env.apply_controls(fish, eaten, T, plant, cfg)
     believed = model._replace(forcing=plant.forcing) if options.measured_water else model
     _, guess, _, _, _ = env.apply_controls(estimate, f, T, believed, cfg)
-    slot = fish.t % every
-    grams_log, temps_log = carry.grams.at[slot].set(grams), carry.temps.at[slot].set(T)
+    grams_log, temps_log = carry.grams.at[t % every].set(grams), carry.temps.at[t % every].set(T)
     key, sub = jax.random.split(carry.key)
-    mean, sd = weigh(sub, fish_next.w, options.n_weighed, options.cv)
-    due = fish_next.t % every == 0
+    due = (t + 1) % every == 0
+    nothing = jnp.full((), jnp.nan, jnp.float32)
+    mean, sd = jax.lax.cond(due, lambda: weigh(sub, fish_next.w, options.n_weighed, options.cv),
+                            lambda: (nothing, nothing))
     q, actions = carry.q, carry.actions
     if learns:
-        ws = carry.last.w * (mean / carry.last.w) ** (jnp.arange(every + 1) / every)  # log-linear in between
-        steps = fish_next.t - every + jnp.arange(every)
-        logged = online.days_logged(ws[:-1], ws[1:], steps, grams_log, temps_log, setup.params.env, cfg,
-                                    setup.static.grid)
-        learnt = online.update(q, logged, jnp.float32(alpha), jnp.float32(setup.params.agent.gamma))
-        q = jnp.where(due, learnt, q)
-        actions = jnp.where(due, robustness.deployed_actions(q, setup), actions)
+        def learn():
+            ws = carry.last.w * (mean / carry.last.w) ** (jnp.arange(every + 1) / every)  # log-linear in between
+            logged = online.days_logged(ws[:-1], ws[1:], t + 1 - every + jnp.arange(every), grams_log, temps_log,
+                                        setup.params.env, cfg, setup.static.grid)
+            learnt = online.update(q, logged, jnp.float32(alpha), jnp.float32(setup.params.agent.gamma))
+            return learnt, robustness.deployed_actions(learnt, setup)
+
+        q, actions = jax.lax.cond(due, learn, lambda: (q, actions))
     DO, UIA = env.water(fish, plant)
-    day = Day(w=fish_next.w, ration=grams, w_hat=carry.w_hat, T=T, DO=DO, UIA=UIA,
-              weighed=jnp.where(due, mean, jnp.nan), weight_sd=jnp.where(due, sd, jnp.nan), shield=kind)
+    day = Day(w=fish_next.w, ration=grams, w_hat=carry.w_hat, T=T, DO=DO, UIA=UIA, weighed=mean, weight_sd=sd,
+              shield=kind)
     last = feedback.Weighing(w=jnp.where(due, mean, carry.last.w), t=jnp.where(due, fish_next.t, carry.last.t))
     carry = Farm(fish=fish_next, w_hat=jnp.where(due, mean, guess.w), last=last, grams=grams_log, temps=temps_log,
                  q=q, actions=actions, key=key)
@@ -246,16 +250,17 @@ def stocked(key: Array, plant: env.EnvParams, q: Array, actions: Array, options:
 
 
 def _segment(name: str, setup: config.Setup, rules: dict, options: Options, alpha: float, length: int):
-    """A jitted function (farms, plants, models) -> (farms, days (N, length)) running ``length``
-    days of strategy ``name`` on every farm (MPC one farm after the other)."""
+    """A jitted function (farms, plants, models, first day) -> (farms, days (N, length)) running
+    ``length`` days of strategy ``name`` on every farm (MPC one farm after the other)."""
     day = partial(_day, decide=rules[name], learns="online" in name, setup=setup, options=options, alpha=alpha)
 
-    def one(carry, plant, model):
-        return jax.lax.scan(lambda c, _: day(c, plant, model), carry, None, length=length)
+    def one(carry, plant, model, start):
+        return jax.lax.scan(lambda c, t: day(c, t, plant, model), carry, start + jnp.arange(length, dtype=jnp.int32))
 
     if name.startswith("mpc"):
-        return jax.jit(lambda carry, plants, models: jax.lax.map(lambda x: one(*x), (carry, plants, models)))
-    return jax.jit(jax.vmap(one))
+        return jax.jit(lambda carry, plants, models, start: jax.lax.map(lambda x: one(*x, start),
+                                                                        (carry, plants, models)))
+    return jax.jit(jax.vmap(one, in_axes=(0, 0, 0, None)))
 
 
 def farm_records(first: tuple[float, float], days: Day, first_day: int, n_weighed: int, label: str) -> records.Records:
@@ -318,7 +323,7 @@ def _season(name: str, keys: Array, plants: env.EnvParams, q: Array, actions: Ar
     run = {length: _segment(name, setup, rules, options, alpha, length) for length in set(lengths)}
     pieces, refused = [], 0
     for i, length in enumerate(lengths):
-        carry, days = run[length](carry, plants, models)
+        carry, days = run[length](carry, plants, models, jnp.int32(sum(lengths[:i])))
         pieces.append(jax.tree_util.tree_map(np.asarray, days))
         if i < len(lengths) - 1:
             so_far = jax.tree_util.tree_map(lambda *x: np.concatenate(x, axis=1), *pieces)
