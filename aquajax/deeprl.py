@@ -154,7 +154,7 @@ def agent(name: str, fish: Fish, settings: dict[str, Any]):
     if name not in AGENTS:
         raise ValueError(f"learner={name!r} is not a deep RL agent; allowed: {', '.join(AGENTS)}")
     if name in DISCRETE_ONLY and fish.continuous:
-        raise ValueError(f"learner={name} needs the discrete action grid (learner.continuous=false)")
+        raise ValueError(f"learner={name} needs the discrete action grid (a Fish with continuous=False)")
     return _rejax().get_algo(name).create(env=fish, env_params=fish.default_params, **settings)
 
 
