@@ -294,7 +294,7 @@ def run(run_dir: Path, opts: dict) -> dict:
                     fallback=opts.get("shield.fallback", default.fallback))
     if not 0 < shield.band < 1:
         raise ValueError(f"shield.band={shield.band} must be in (0, 1)")
-    setup, q = robustness.load_run(run_dir)
+    setup, q = robustness.load_tables(run_dir, "aquajax-advise")
     model = setup.params.env
     if "growth.calibration" in opts:
         preset, fitted = calibrate.coefficients_of(opts["growth.calibration"])

@@ -30,6 +30,26 @@ import numpy as np
 FILENAME = "checkpoint.npz"
 
 
+def _path_name(path) -> str:
+    return ".".join(str(getattr(k, "name", getattr(k, "key", getattr(k, "idx", k)))) for k in path)
+
+
+def by_path(tree, prefix: str) -> dict[str, np.ndarray]:
+    """``tree``'s leaves as arrays named by their path after ``prefix``, e.g. ``state.learner.q``."""
+    import jax
+
+    return {prefix + _path_name(path): np.asarray(x) for path, x in jax.tree_util.tree_flatten_with_path(tree)[0]}
+
+
+def from_paths(template, leaves: dict[str, np.ndarray], prefix: str):
+    """``template``'s structure with the arrays of ``leaves`` (named as :func:`by_path` names them)."""
+    import jax
+    import jax.numpy as jnp
+
+    paths, treedef = jax.tree_util.tree_flatten_with_path(template)
+    return jax.tree_util.tree_unflatten(treedef, [jnp.asarray(leaves[prefix + _path_name(p)]) for p, _ in paths])
+
+
 def fingerprint(settings: Any) -> str:
     """A short hash of JSON-ready ``settings``: equal settings, equal fingerprint."""
     text = json.dumps(settings, sort_keys=True, default=str)

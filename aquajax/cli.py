@@ -51,10 +51,11 @@ def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: 
         where = outdir if len(results) == 1 else outdir / f"point_{i:03d}"
         where.mkdir(parents=True, exist_ok=True)
         summary = io.write_metrics(where / "metrics.json", result, settings)
-        io.write_tables(where / "q_tables.npz", result, setup)
         seed = io.best_seed(result)
         io.write_schedule(where / "schedule.csv", result, setup.reference, seed, setup.stocking)
-        io.write_policy_table(where / "policy.csv", result, point_setup, seed)
+        if result.q is not None:  # a table (a deep learner's policies: deeprun.POLICY_FILE)
+            io.write_tables(where / "q_tables.npz", result, setup)
+            io.write_policy_table(where / "policy.csv", result, point_setup, seed)
         if result.baselines:
             io.write_baselines(where / "baselines.json", result)
             io.write_baseline_schedule(where / "baselines_schedule.csv", result, setup.reference)
@@ -62,7 +63,8 @@ def write_outputs(setup: config.Setup, results, info: pipeline.RunInfo, outdir: 
             plots = _plots()
             days = setup.reference.day
             plots.save(plots.growth_figure(result, days, seed), where / "growth.png")
-            plots.save(plots.policy_figure(result), where / "policy_improvement.png")
+            if result.policy_changes is not None:
+                plots.save(plots.policy_figure(result), where / "policy_improvement.png")
         index.append({"dir": str(where.relative_to(outdir)) or ".", "point": result.point,
                       **{f"mape_{k}": summary["mape"][k] for k in ("mean", "std", "median", "iqr", "worst")},
                       "episodes_mean": summary["episodes"]["mean"],
@@ -105,13 +107,19 @@ def train_from_config(cfg: DictConfig, outdir: Path, stop: _StopRequest | None =
     if _prepare(outdir, setup, bool(cfg.get("resume", False)), bool(cfg.get("overwrite", False))) == "complete":
         log.info(f"[aquajax] {outdir} already holds the complete results of this configuration; nothing to do")
         return []
-    # Trained in pinned processes, one per core (runner.process_count), which die with this one.
-    results, info = pipeline.run(setup, progress=bool(cfg.output.progress), checkpoint=outdir / checkpoint.FILENAME,
-                                 should_stop=stop.requested if stop else None,
-                                 after_training=stop.training_done if stop else None,
-                                 processes=runner.process_count(len(config.grid_points(setup)) * setup.seeds))
+    hooks = dict(progress=bool(cfg.output.progress), checkpoint=outdir / checkpoint.FILENAME,
+                 should_stop=stop.requested if stop else None, after_training=stop.training_done if stop else None)
+    if setup.deep is not None:  # rejax's agent, every seed in one jitted vmap
+        from aquajax import deeprun
+
+        results, info, policies = deeprun.run(setup, **hooks)
+    else:  # trained in pinned processes, one per core (runner.process_count), which die with this one
+        results, info = pipeline.run(setup, **hooks,
+                                     processes=runner.process_count(len(config.grid_points(setup)) * setup.seeds))
     extra = {"provenance": provenance.collect(), "config": OmegaConf.to_container(cfg, resolve=True)}
     index = write_outputs(setup, results, info, outdir, figures=bool(cfg.output.figures), extra=extra)
+    if setup.deep is not None:
+        deeprun.save(outdir / deeprun.POLICY_FILE, policies)
     for line in summary_lines(index, setup.seeds):
         log.info(line)
     if len(index) == 1:
@@ -208,7 +216,8 @@ def _link_latest(outdir: Path, experiment: str, mdp: str | None) -> None:
 
 GAP_TO = ("oracle", "table_search", "dp")  # the yardsticks a learner's gap is given to, best first
 LEARNER_LABELS = {"q_learning": "Q-learning", "q_lambda": "Q(lambda)", "double_q": "double Q",
-                  "expected_sarsa": "expected SARSA", "dyna_q": "Dyna-Q"}  # console names; else the module's
+                  "expected_sarsa": "expected SARSA", "dyna_q": "Dyna-Q",
+                  "ppo": "PPO", "dqn": "DQN", "sac": "SAC"}  # console names; else the module's
 
 
 def comparison_table(result: pipeline.PointResult, learner: str = "q_learning") -> str:
@@ -265,7 +274,7 @@ def _app(cfg: DictConfig) -> None:
         sys.exit(2)
     except runner.Interrupted as err:
         name = signal.Signals(stop.signum).name if stop.signum else "signal"
-        done = f"after {err.episodes}/{err.total} episodes, " if err.episodes >= 0 else ""
+        done = f"after {err.episodes}/{err.total} {err.unit}, " if err.episodes >= 0 else ""
         print(f"aquajax-train: stopped by {name} {done}checkpoint in {outdir}; resume with: {_resume_hint(outdir)}",
               file=sys.stderr)
         sys.exit(128 + (stop.signum or signal.SIGINT))

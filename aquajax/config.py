@@ -59,8 +59,9 @@ class Setup(NamedTuple):
     stocking: int = 1000  # fish per cage or tank (system.stocking), a whole number >= 1
     train_disturbance: Any = None  # disturbance.Scenario each env of a run draws its cage from, or None
     train_disturbance_seed: int = 0  # seed of those draws (seed i of the batch: fold_in(key, i))
-    learner: str = "q_learning"  # the learner's name (learner.name, one of aquajax.learners.NAMES)
+    learner: str = "q_learning"  # the learner's name (learner.name: aquajax.learners.NAMES or .DEEP)
     q_init_from: str = "none"  # agent.q_init_from: the tables training starts from (suite.WARM_STARTS)
+    deep: dict | None = None  # a deep learner's learner.* settings (aquajax.deeprun), None for a table's
 
 
 def conf_dir() -> Path:
@@ -79,8 +80,10 @@ def names() -> dict[str, tuple[str, ...]]:
     return {"system": env.SYSTEMS, "integrator": growth.INTEGRATORS, "reward": rewards.REWARDS,
             "timing": rewards.TIMINGS, "growth_preset": tuple(growth.PRESETS),
             "growth_param": growth.GrowthParams._fields, "episode_end": train.EPISODE_ENDS,
-            "stop_on": train.STOP_ON, "baseline": suite.NAMES, "learner": tuple(learners.NAMES),
-            "traces": q_lambda.TRACES, "unvisited": policy.RULES, "warm_start": suite.WARM_STARTS}
+            "stop_on": train.STOP_ON, "baseline": suite.NAMES,
+            "learner": tuple(learners.NAMES) + learners.DEEP, "deep_actions": learners.DEEP_ACTIONS,
+            "observation": learners.OBSERVATIONS, "traces": q_lambda.TRACES, "unvisited": policy.RULES,
+            "warm_start": suite.WARM_STARTS}
 
 
 def compose(overrides: Sequence[str] = ()) -> Any:
@@ -424,9 +427,16 @@ def _learner_settings(cfg: Mapping) -> dict[str, Any]:
     return {key: given[key] for key in own}
 
 
+def _table_learner_settings(cfg: Mapping) -> dict[str, Any]:
+    """A tabular learner's ``learner.*`` settings; {} for a deep learner (:func:`_deep` reads its)."""
+    from aquajax import learners
+
+    return {} if cfg["learner"]["name"] in learners.DEEP else _learner_settings(cfg)
+
+
 def _static(cfg: Mapping, env_cfg: env.EnvConfig, grid: discretise.Discretiser) -> train.TrainStatic:
     t = cfg["train"]
-    options = tuple((k, v) for k, v in _learner_settings(cfg).items() if k not in LEARNER_LEAVES)
+    options = tuple((k, v) for k, v in _table_learner_settings(cfg).items() if k not in LEARNER_LEAVES)
     static = train.TrainStatic(
         env=env_cfg, grid=grid, n_envs=t["envs_per_run"], episodes=t["episodes"],
         chunk=min(t["chunk"], t["episodes"]), episode_end=t["episode_end"],
@@ -456,7 +466,7 @@ def _agent(cfg: Mapping, grid: discretise.Discretiser) -> train.AgentParams:
     patience, per_state = cfg["train"]["stop_patience"], cfg["train"]["stop_patience_per_state"]
     if per_state is not None:
         patience = math.ceil(per_state * grid.n_states)
-    own = _learner_settings(cfg)
+    own = _table_learner_settings(cfg)
     _trace_warning(cfg, own)
     leaves = {k: jnp.float32(own.get(k, 0.0)) for k in LEARNER_LEAVES}
     agent = train.AgentParams(**{k: jnp.float32(cfg["agent"][k]) for k in train.AgentParams._fields
@@ -528,7 +538,27 @@ def resolve(cfg: Any) -> Setup:
     )
     check_warm_start(setup)
     _check_points(setup, cfg, g)
-    return setup
+    return _deep(setup, cfg)
+
+
+def _deep(setup: Setup, cfg: Mapping) -> Setup:
+    """``setup`` with a deep learner's settings (``Setup.deep``), checked against rejax's agent
+    (:func:`aquajax.deeprun.check`); unchanged for a tabular learner."""
+    from aquajax import learners
+
+    if setup.learner not in learners.DEEP:
+        return setup
+    if setup.grid:
+        raise ValueError(f"grid={setup.grid} needs a tabular learner; learner={setup.learner} trains one "
+                         f"configuration (a sweep: aquajax-train -m)")
+    if setup.q_init_from != "none":
+        raise ValueError(f"agent.q_init_from={setup.q_init_from} warm-starts a table; learner={setup.learner} "
+                         "allows none")
+    from aquajax import deeprun  # rejax's agents, the [deeprl] extra
+
+    deep = _learner_settings(cfg)
+    deeprun.check(setup.learner, deep)
+    return setup._replace(deep=deep)
 
 
 def grid_points(setup: Setup) -> list[dict[str, float]]:
@@ -583,15 +613,16 @@ def warm_tables(setup: Setup, params: train.TrainParams) -> jax.Array:
     return jnp.repeat(jnp.asarray(q, jnp.float32), n, axis=0)
 
 
-def training_systems(setup: Setup, nominal: env.EnvParams, n_points: int) -> env.EnvParams:
-    """Each env's own disturbed system, leaves (R, E, ...): seed i draws its E cages from
-    ``fold_in(PRNGKey(train_disturbance_seed), i)``, the same cages at every grid point."""
+def training_systems(setup: Setup, nominal: env.EnvParams, n_points: int, cages: int | None = None) -> env.EnvParams:
+    """Each env's own disturbed system, leaves (R, E, ...): seed i draws its E cages
+    (``cages``, default ``train.envs_per_run``) from ``fold_in(PRNGKey(train_disturbance_seed), i)``,
+    the same cages at every grid point; ``nominal`` has leaves (R, ...)."""
     from aquajax import disturbance
 
+    n = setup.static.n_envs if cages is None else cages
     base = jax.random.PRNGKey(setup.train_disturbance_seed)
     keys = jnp.tile(jax.vmap(lambda i: jax.random.fold_in(base, i))(jnp.arange(setup.seeds)), (n_points, 1))
-    draw = jax.jit(jax.vmap(lambda k, p: disturbance.draw(k, p, setup.train_disturbance, setup.static.n_envs,
-                                                        setup.static.env.system)))
+    draw = jax.jit(jax.vmap(lambda k, p: disturbance.draw(k, p, setup.train_disturbance, n, setup.static.env.system)))
     return draw(keys, nominal)
 
 
@@ -613,6 +644,8 @@ def _described_learner(setup: Setup) -> dict[str, Any]:
     learner without any (so a Q-learning run's description, and fingerprint, stay as they were)."""
     from aquajax import learners
 
+    if setup.deep is not None:
+        return {"learner_settings": setup.deep}
     own = dict(setup.static.learner_options)
     for key in learners.settings(setup.learner):
         if key in LEARNER_LEAVES:
@@ -632,7 +665,7 @@ def _described_warm_start(setup: Setup) -> dict[str, Any]:
 def describe(setup: Setup) -> dict[str, Any]:
     """A JSON-ready summary of the resolved settings (for outputs and reports)."""
     s = setup.static
-    return {
+    out = {
         "experiment": setup.experiment, "mdp": setup.mdp, "learner": setup.learner,
         "system": s.env.system, "reward": setup.reward, "reward_timing": s.env.reward_timing,
         "n_actions": s.env.n_actions, "horizon_steps": s.env.horizon,
@@ -651,3 +684,12 @@ def describe(setup: Setup) -> dict[str, Any]:
         "feed_levels": np.asarray(setup.params.env.feed_levels).round(6).tolist(),
         "temperatures": np.asarray(setup.params.env.temperatures).round(6).tolist(),
     }
+    if setup.deep is not None:  # the tabular trainer's settings, which a deep learner does not read
+        for key in TABULAR_ONLY:
+            out.pop(key)
+    return out
+
+
+# describe()'s keys that only the tabular trainer reads (left out of a deep learner's description)
+TABULAR_ONLY = ("envs_per_run", "episodes", "episode_end", "max_steps", "stop_on", "unvisited", "agent",
+                "harvest_at_last_bins")

@@ -4,8 +4,9 @@
     setup = config.resolve(config.compose([]))                 # any aquajax-train overrides
     fish = deeprl.Fish(setup.static.env, setup.params.env, deeprl.Observation(), continuous=False)
     agent = deeprl.agent("ppo", fish, {"total_timesteps": 200_000})
-    states = deeprl.train(agent, seeds=2, seed=0)             # every seed in one jitted vmap
-    rollouts = deeprl.rollouts(agent, states, fish, setup.params.env)   # the deterministic policy's
+    states = jax.jit(jax.vmap(lambda k: agent.train(k)[0]))(jax.random.split(jax.random.PRNGKey(0), 2))
+    policies = deeprl.policies(agent, states)                 # what acting needs, a leading seed axis
+    rollouts = deeprl.rollouts(agent, policies, fish, setup.params.env)   # the deterministic policy's
 
 `rejax <https://github.com/keraJLi/rejax>`_ trains gymnax environments in pure JAX. It reads the
 pre-1.0 gymnax step (``obs, state, reward, done, info``: five values, one ``done``) and
@@ -13,7 +14,10 @@ pre-1.0 gymnax step (``obs, state, reward, done, info``: five values, one ``done
 dynamics and reward, with observations a network can read (:class:`Observation`: scaled to about
 [0, 1]) and either the learner's action grid (``Discrete``) or a continuous feeding level (and
 tank temperature) within the grid's bounds (``Box``; an action outside is clipped before the model
-sees it). Install the extra with ``pip install -e '.[deeprl]'``.
+sees it). With a bank of disturbed cages (:class:`FishParams`, ``bank``) every episode starts
+on one of them, drawn at random, which is what training under disturbance is. ``aquajax-train
+learner=ppo|dqn|sac`` trains these agents on a run's setup (:mod:`aquajax.deeprun`). Install the
+extra with ``pip install -e '.[deeprl]'``.
 """
 
 from __future__ import annotations
@@ -39,44 +43,70 @@ DISCRETE_ONLY = ("dqn",)  # agents of the action grid only
 
 
 class Observation(NamedTuple):
-    """What the agent sees each day (a static choice of the run)."""
+    """What the agent sees each day (a static choice of the run), besides ``[w, t, w_ref]`` scaled."""
 
     water: bool = False  # add the day's water, as the model weighs it: (T - Topt) / (Tmax - Tmin), sigma(DO), v(UIA)
+    error: bool = False  # add the weighed weight's relative error (w - w_ref) / w_ref (the fish are weighed daily)
+
+    @property
+    def size(self) -> int:
+        return 3 + 3 * self.water + self.error
 
 
 @struct.dataclass
 class FishParams:
-    """rejax's ``env_params``: aquajax's parameters and the episode's length."""
+    """rejax's ``env_params``: aquajax's parameters, the disturbed cages episodes start on (None:
+    every episode on ``env``) and the episode's length."""
 
     env: env.EnvParams
+    bank: env.EnvParams | None = None  # leaves (cages, ...): each episode's system, drawn at reset
     max_steps_in_episode: int = struct.field(pytree_node=False, default=0)
+
+
+@struct.dataclass
+class Cage:
+    """The state of an episode on a bank's cage: the fish's and which cage they grow in."""
+
+    fish: env.EnvState
+    cage: Array  # (), int32, index into FishParams.bank
 
 
 class Fish(gymnax_env.FishGrowth):
     """One aquajax system as a gymnax environment of the five-value step rejax calls (the
     gymnax 1.0 one of :class:`aquajax.gymnax_env.FishGrowth` returns six).
 
-    The observation is ``[w / w_top, t / horizon, w_ref / w_top]`` (``w_top`` the reference's
-    largest weight), with :class:`Observation`'s additions. Episodes end as the env's
-    (:func:`aquajax.env.episode_over`) and auto-reset to stocking."""
+    The observation is ``[w / w_top, t / horizon, w_ref / w_top]`` (``w_top`` the run's
+    reference's largest weight, fixed at construction), with :class:`Observation`'s additions. Episodes end as the env's
+    (:func:`aquajax.env.episode_over`) and auto-reset to stocking. With ``FishParams.bank``
+    the state is a :class:`Cage` and every episode grows on a cage of the bank, drawn at reset."""
 
     def __init__(self, config: env.EnvConfig, params: env.EnvParams, observation: Observation | None = None,
-                 continuous: bool = False):
+                 continuous: bool = False, bank: env.EnvParams | None = None):
         super().__init__(config, params)
         self.continuous = continuous
         self.observation = Observation() if observation is None else observation
-        self._params = FishParams(env=params, max_steps_in_episode=config.horizon)
+        self._params = FishParams(env=params, bank=bank, max_steps_in_episode=config.horizon)
+        self.w_top = float(jnp.max(params.w_ref))  # the weights' scale: the run's largest reference weight, g
 
     @property
     def default_params(self) -> FishParams:
-        """rejax's ``env_params``: the run's parameters (unbatched) and the culture period."""
+        """rejax's ``env_params``: the run's parameters (unbatched), its bank and the culture period."""
         return self._params
 
+    @staticmethod
+    def system(state, params: FishParams) -> tuple[env.EnvState, env.EnvParams]:
+        """(the fish's state, the system they grow in) of an episode's ``state``."""
+        if params.bank is None:
+            return state, params.env
+        return state.fish, jax.tree_util.tree_map(lambda x: x[state.cage], params.bank)
+
     def observe_state(self, state: env.EnvState, params: env.EnvParams) -> Array:
-        """The observation vector (float32) of ``state``."""
-        top = jnp.max(params.w_ref)
+        """The observation vector (float32) of ``state`` in the system ``params``."""
+        top = self.w_top
         t = jnp.minimum(state.t, params.w_ref.shape[-1] - 1)
         parts = [state.w / top, state.t / self.config.horizon, params.w_ref[t] / top]
+        if self.observation.error:
+            parts.append(state.w / params.w_ref[t] - 1.0)
         if self.observation.water:
             g = params.growth
             T = env.exogenous_temperature(state, params)
@@ -95,15 +125,22 @@ class Fish(gymnax_env.FishGrowth):
             return f, jnp.clip(action[1], params.temperatures[0], params.temperatures[-1])
         return f, env.exogenous_temperature(state, params)
 
-    def step_env(self, key: Array, state: env.EnvState, action: Array, params: FishParams):
-        f, T = self.controls(action, state, params.env)
-        _, nxt, reward, done, info = env.apply_controls(state, f, T, params.env, self.config)
+    def step_env(self, key: Array, state, action: Array, params: FishParams):
+        fish, system = self.system(state, params)
+        f, T = self.controls(action, fish, system)
+        _, nxt, reward, done, info = env.apply_controls(fish, f, T, system, self.config)
         extra = {"f": info.f, "T": info.T, "ration": info.ration, "error": info.error}
-        return self.observe_state(nxt, params.env), nxt, reward, done, extra
+        nxt_state = nxt if params.bank is None else Cage(fish=nxt, cage=state.cage)
+        return self.observe_state(nxt, system), nxt_state, reward, done, extra
 
     def reset_env(self, key: Array, params: FishParams):
-        _, state = env.reset(key, params.env)
-        return self.observe_state(state, params.env), state
+        if params.bank is None:
+            _, state = env.reset(key, params.env)
+            return self.observe_state(state, params.env), state
+        cage = jax.random.randint(key, (), 0, jax.tree_util.tree_leaves(params.bank)[0].shape[0])
+        system = jax.tree_util.tree_map(lambda x: x[cage], params.bank)
+        fish = env.reset(key, system)[1]
+        return self.observe_state(fish, system), Cage(fish=fish, cage=cage)
 
     def step(self, key: Array, state: env.EnvState, action: Array, params: FishParams):
         """``(obs, state, reward, done, info)``, reset to stocking where ``done``."""
@@ -115,14 +152,14 @@ class Fish(gymnax_env.FishGrowth):
     def reset(self, key: Array, params: FishParams):
         return self.reset_env(key, params)
 
-    def get_obs(self, state: env.EnvState, params: FishParams | None = None, key: Array | None = None) -> Array:
-        return self.observe_state(state, (self.default_params if params is None else params).env)
+    def get_obs(self, state, params: FishParams | None = None, key: Array | None = None) -> Array:
+        return self.observe_state(*self.system(state, self.default_params if params is None else params))
 
-    def is_terminated(self, state: env.EnvState, params: FishParams) -> Array:
-        return super().is_terminated(state, params.env)
+    def is_terminated(self, state, params: FishParams) -> Array:
+        return super().is_terminated(*self.system(state, params))
 
-    def is_truncated(self, state: env.EnvState, params: FishParams) -> Array:
-        return super().is_truncated(state, params.env)
+    def is_truncated(self, state, params: FishParams) -> Array:
+        return super().is_truncated(*self.system(state, params))
 
     def action_space(self, params: FishParams | None = None):
         """The grid's ``Discrete(n_actions)``, or a ``Box`` of the feeding level (and tank temperature)."""
@@ -137,8 +174,7 @@ class Fish(gymnax_env.FishGrowth):
         return spaces.Box(jnp.asarray(low, jnp.float32), jnp.asarray(high, jnp.float32), (len(low),), jnp.float32)
 
     def observation_space(self, params: FishParams):
-        size = 3 + 3 * self.observation.water
-        return spaces.Box(-jnp.inf, jnp.inf, (size,), jnp.float32)
+        return spaces.Box(-jnp.inf, jnp.inf, (self.observation.size,), jnp.float32)
 
 
 def _rejax():
@@ -158,16 +194,25 @@ def agent(name: str, fish: Fish, settings: dict[str, Any]):
     return _rejax().get_algo(name).create(env=fish, env_params=fish.default_params, **settings)
 
 
-def train(algo, seeds: int, seed: int):
-    """Train ``seeds`` independent agents (seed i from ``fold_in(PRNGKey(seed), i)``) in one
-    jitted ``vmap``; their train states (leading axis ``seeds``)."""
-    keys = jax.vmap(lambda i: jax.random.fold_in(jax.random.PRNGKey(seed), i))(jnp.arange(seeds))
-    return jax.jit(jax.vmap(lambda k: algo.train(k)[0]))(keys)
+def policy_of(algo, ts) -> dict:
+    """What acting needs of a train state ``ts``: the acting network's parameters (DQN's Q
+    network, else the actor) and the observation normaliser's statistics where the agent has one."""
+    params = ts.q_ts.params if type(algo).__name__ == "DQN" else ts.actor_ts.params
+    out = {"params": params}
+    if getattr(algo, "normalize_observations", False):
+        out["obs_rms"] = ts.obs_rms_state
+    return out
 
 
-def deterministic_act(algo, ts):
-    """obs -> the agent's action without sampling: DQN's greedy Q action; an actor's most probable
-    grid action, its Gaussian's mean, or (SAC's squashed Gaussian) the mean's squashed image."""
+def policies(algo, states) -> dict:
+    """:func:`policy_of` train states with a leading seed axis (leaves keep it)."""
+    return jax.vmap(lambda ts: policy_of(algo, ts))(states)
+
+
+def deterministic_act(algo, policy: dict):
+    """obs -> the agent's action without sampling (``policy`` from :func:`policy_of`): DQN's greedy Q
+    action; an actor's most probable grid action, its Gaussian's mean, or (SAC's squashed
+    Gaussian) the mean's squashed image."""
     def mode(module, obs):
         dist = module._action_dist(obs)
         if hasattr(module, "bij"):  # rejax's SquashedGaussianPolicy
@@ -175,25 +220,28 @@ def deterministic_act(algo, ts):
         return dist.mode()
 
     def act(obs):
-        if getattr(algo, "normalize_observations", False):
-            obs = algo.normalize_obs(ts.obs_rms_state, obs)
+        if "obs_rms" in policy:
+            obs = algo.normalize_obs(policy["obs_rms"], obs)
         if type(algo).__name__ == "DQN":
-            return jnp.argmax(algo.agent.apply(ts.q_ts.params, obs[None]), axis=-1)[0]
-        return algo.actor.apply(ts.actor_ts.params, obs[None], method=mode)[0]
+            return jnp.argmax(algo.agent.apply(policy["params"], obs[None]), axis=-1)[0]
+        return algo.actor.apply(policy["params"], obs[None], method=mode)[0]
 
     return act
 
 
-def rollouts(algo, states, fish: Fish, params: env.EnvParams):
-    """Each seed's deterministic policy over the culture period (:class:`aquajax.evaluate.Rollout`,
-    leaves with a leading seed axis)."""
-    def one(ts):
-        act = deterministic_act(algo, ts)
+def rollout(algo, policy: dict, fish: Fish, params: env.EnvParams) -> evaluate.Rollout:
+    """One policy (:func:`policy_of`) acting deterministically over the culture period on the
+    system ``params`` (the weight and, if observed, the water of that system)."""
+    act = deterministic_act(algo, policy)
 
-        def decide(memory, state):
-            f, T = fish.controls(act(fish.observe_state(state, params)), state, params)
-            return memory, f, T
+    def decide(memory, state):
+        f, T = fish.controls(act(fish.observe_state(state, params)), state, params)
+        return memory, f, T
 
-        return evaluate.control_rollout(decide, None, params, fish.config)[0]
+    return evaluate.control_rollout(decide, None, params, fish.config)[0]
 
-    return jax.jit(jax.vmap(one))(states)
+
+def rollouts(algo, policies: dict, fish: Fish, params: env.EnvParams) -> evaluate.Rollout:
+    """Each seed's deterministic policy (:func:`policies`) over the culture period on ``params``
+    (:class:`aquajax.evaluate.Rollout`, leaves with a leading seed axis)."""
+    return jax.jit(jax.vmap(lambda p: rollout(algo, p, fish, params)))(policies)

@@ -434,7 +434,7 @@ def run(run_dir: Path, scenario_name: str, overrides: dict, options: Options) ->
         raise ValueError(f"disturbance={scenario_name!r} is unknown; allowed: {list(disturbance.NAMES)}")
     scenario = config.scenario(scenario_name, overrides)
     check(options)  # before loading the run
-    setup, q = robustness.load_run(run_dir)
+    setup, q = robustness.load_tables(run_dir, "aquajax-farms")
     found, plants = simulate(setup, q, scenario, options)
     target = float(np.asarray(setup.params.env.w_ref)[setup.static.env.horizon])
     rows = {name: summarise(name, result, plants, target, setup.params.env.growth) for name, result in found.items()}

@@ -61,7 +61,8 @@ def metric_summary(result: PointResult) -> dict:
     if result.dp_agreement is not None:
         out["dp_agreement"] = {k: v for k, v in _stats("dp_agreement", result.dp_agreement).items()
                                if k in ("mean", "per_seed")}
-    out["converged"] = [bool(c) for c in result.converged]
+    if result.converged is not None:  # a table's stopping rule (a deep learner has none)
+        out["converged"] = [bool(c) for c in result.converged]
     out["best_seed"] = best_seed(result)
     return out
 

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from aquajax import config, env, evaluate, metrics, policy, qlearning, runner, train
@@ -20,13 +21,16 @@ from aquajax.evaluate import Rollout
 
 
 class PointResult(NamedTuple):
+    """One grid point's results over its seeds. A deep learner (:mod:`aquajax.deeprun`) has no
+    table: its ``q``, ``policy``, ``tried``, ``converged`` and ``policy_changes`` are None."""
+
     point: dict  # grid values of this point ({} without a grid)
-    q: np.ndarray  # (seeds, S, A) trained tables
-    policy: np.ndarray  # (seeds, S) int32, the action each table deploys (policy.deployed, evaluate.unvisited)
-    tried: np.ndarray  # (seeds, S, A) bool, the entries training moved from their initial value
-    episodes: np.ndarray  # (seeds,) episodes each run trained
-    converged: np.ndarray  # (seeds,) bool, stopping rule met before the episode budget
-    policy_changes: np.ndarray  # (seeds, N) states whose greedy action changed per episode (-1 after stop)
+    q: np.ndarray | None  # (seeds, S, A) trained tables
+    policy: np.ndarray | None  # (seeds, S) int32, the action each table deploys (policy.deployed, evaluate.unvisited)
+    tried: np.ndarray | None  # (seeds, S, A) bool, the entries training moved from their initial value
+    episodes: np.ndarray  # (seeds,) episodes each run trained (a deep learner: its env steps // the culture period)
+    converged: np.ndarray | None  # (seeds,) bool, stopping rule met before the episode budget
+    policy_changes: np.ndarray | None  # (seeds, N) states whose greedy action changed per episode (-1 after stop)
     rollout: Rollout  # leaves (seeds, ...): greedy evaluation
     metrics: dict  # name -> (seeds,) values (metrics.METRICS)
     objective: np.ndarray  # (seeds,), undiscounted training reward of the greedy rollout
@@ -118,10 +122,8 @@ def results(setup: config.Setup, params: train.TrainParams, points: list[dict], 
     converged = np.asarray(train.converged(state.unchanged, params.agent.stop_patience))
     q = np.asarray(q)
     n = setup.seeds
-    first = jax.tree_util.tree_map(lambda x: x[::n], params)  # one entry per grid point
     if baselines is None:
-        baselines = suite.run(setup.baselines, first.env, first.agent.gamma, static.env, static.grid,
-                              static.episode_end, static.max_steps) if setup.baselines.names else {}
+        baselines = run_baselines(setup, jax.tree_util.tree_map(lambda x: x[::n], params))  # one entry per point
     agreement = None
     if "dp" in baselines:
         visited = jax.vmap(dp.visited_states, in_axes=(0, None))(rollouts, static.grid)
@@ -146,6 +148,20 @@ def results(setup: config.Setup, params: train.TrainParams, points: list[dict], 
         ))
     info = RunInfo(result.seconds, result.compile_seconds, int(result.env_steps.sum()), len(episodes))
     return out, info
+
+
+def run_baselines(setup: config.Setup, points: train.TrainParams) -> dict[str, suite.Result]:
+    """The baselines of ``setup.baselines`` at every point of ``points`` (leaves (points, ...))."""
+    s = setup.static
+    if not setup.baselines.names:
+        return {}
+    return suite.run(setup.baselines, points.env, points.agent.gamma, s.env, s.grid, s.episode_end, s.max_steps)
+
+
+def point_baselines(setup: config.Setup) -> dict[str, BaselineResult]:
+    """The baselines of ``setup.baselines`` on its one (nominal) point."""
+    found = run_baselines(setup, jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], setup.params))
+    return {name: _point_of(r, 0) for name, r in found.items()}
 
 
 def _point_of(result: suite.Result, i: int) -> BaselineResult:

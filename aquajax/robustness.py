@@ -5,7 +5,8 @@
 The policies are those of the run: each seed's Q-table, deploying what the run
 deploys (``evaluate.unvisited``, or ``unvisited=argmax|nearest`` here: the rule for
 states training never visited, :mod:`aquajax.policy`) and acting on the weight
-measured each day, and the baselines recomputed on the run's nominal
+measured each day (a deep learner's run: each seed's deterministic network,
+``policy_params.npz``, observing its own cage), and the baselines recomputed on the run's nominal
 model: the oracle's open-loop schedule, MPC re-planning every day from the
 measured weight with the nominal model, the DP and searched tables, the
 fine-grid DP's value function, the farm feeding table, the constant
@@ -39,12 +40,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import config, disturbance, env, evaluate, forcing, metrics, policy, qlearning, settings
+from aquajax import config, disturbance, env, evaluate, forcing, learners, metrics, policy, qlearning, settings
 from aquajax.baselines import control, dp, farm, feedback, inverse, suite
 
 PERCENTILES = (5, 25, 50, 75, 95)
 REPORTED = ("mape", "final_weight", "total_food", "fcr")
 WITHIN = 0.05  # a cage "reaches the target" when its final weight is within 5 % of the reference's
+LEARNT_FILES = ("q_tables.npz", "policy_params.npz")  # what a run learnt: tables, or a deep learner's policies
 
 
 class Outcome(NamedTuple):
@@ -89,22 +91,38 @@ def _learnt_policy(q: np.ndarray, setup: config.Setup):
     return lambda plant: _score(evaluate.policy_rollout(actions, plant, setup.static.env, setup.static.grid))
 
 
-def policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options | None = None) -> dict:
+def policies(setup: config.Setup, learnt, options: suite.Options | None = None) -> dict:
     """Name -> jitted function(plants, leaves (N, ...)) -> metrics dict (N,), for every policy of a run.
 
-    ``q_tables``: (seeds, S, A) trained tables. The baselines of ``options.names`` are
-    recomputed on the setup's nominal model first (once; reuse the result across scenarios).
+    ``learnt``: (seeds, S, A) trained tables, or a deep learner's :class:`aquajax.deeprun.Policies`
+    (each seed's deterministic policy, observing the cage it is in). The baselines of
+    ``options.names`` are recomputed on the setup's nominal model first (once; reuse the result
+    across scenarios).
     """
     # MPC's L-BFGS solves go one system after the other: batched, their nested while loops run every
     # system until the slowest is done, several times slower (aquajax.baselines.suite).
     return {name: jax.jit(partial(jax.lax.map, fn) if name == "mpc" else jax.vmap(fn))
-            for name, fn in _policies(setup, q_tables, options).items()}
+            for name, fn in _policies(setup, learnt, options).items()}
 
 
-def _policies(setup: config.Setup, q_tables: np.ndarray, options: suite.Options | None) -> dict:
+def _deep_policies(setup: config.Setup, found) -> dict:
+    """``<learner>_seed<i>`` -> each seed's deterministic deep policy on a plant."""
+    from aquajax import deeprl
+
+    def one(i):
+        params = jax.tree_util.tree_map(lambda x: x[i], found.params)
+        return lambda plant: _score(deeprl.rollout(found.algo, params, found.fish, plant))
+
+    return {f"{setup.learner}_seed{i}": one(i) for i in range(setup.seeds)}
+
+
+def _policies(setup: config.Setup, learnt, options: suite.Options | None) -> dict:
     options = setup.baselines if options is None else options
     nominal, cfg, grid = setup.params.env, setup.static.env, setup.static.grid
-    out = {f"q_seed{i}": _learnt_policy(q, setup) for i, q in enumerate(np.asarray(q_tables))}
+    if setup.deep is not None:
+        out = _deep_policies(setup, learnt)
+    else:
+        out = {f"q_seed{i}": _learnt_policy(q, setup) for i, q in enumerate(np.asarray(learnt))}
     found = suite.run(options._replace(names=tuple(n for n in options.names if n != "mpc")),
                       jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], nominal),
                       jnp.asarray(setup.params.agent.gamma)[None], cfg, grid,
@@ -189,6 +207,20 @@ def summarise(outcome: Outcome, target: float) -> dict:
     return row
 
 
+def over_seeds(rows: dict[str, dict]) -> dict | None:
+    """The learnt policies' (``..._seed<i>`` rows) figures over the seeds: the median over the
+    seeds of each seed's median and 95th percentile MAPE, share within 5 % and median feed, with
+    the smallest and largest seed's; None without learnt policies."""
+    seeds = [r for name, r in rows.items() if name.rsplit("_", 1)[-1].startswith("seed")]
+    if not seeds:
+        return None
+    figures = {"mape_p50": [r["mape"]["p50"] for r in seeds], "mape_p95": [r["mape"]["p95"] for r in seeds],
+               "share_within_5pct": [r["share_within_5pct"] for r in seeds],
+               "feed_p50": [r["total_food"]["p50"] for r in seeds]}
+    return {"seeds": len(seeds), **{k: {"median": float(np.median(v)), "min": float(np.min(v)),
+                                        "max": float(np.max(v))} for k, v in figures.items()}}
+
+
 def table(rows: dict[str, dict], scenario: str) -> str:
     """One screen: per policy the median and 5-95 % range of MAPE, median final weight and feed."""
     lines = [f"[aquajax] robustness under disturbance={scenario} (median, 5-95 % over cages):",
@@ -199,6 +231,12 @@ def table(rows: dict[str, dict], scenario: str) -> str:
         lines.append(f"  {name:<20}{r['cages']:>6}{m['p50']:>9.2f}{m['p5']:>8.2f} - {m['p95']:<7.2f}"
                      f"{r['final_weight']['p50']:>9.1f}{r['total_food']['p50']:>9.1f}"
                      f"{100 * r['share_within_5pct']:>10.0f}%{r['seconds']:>7.1f}")
+    seeds = over_seeds(rows)
+    if seeds is not None:
+        m, p95, share = seeds["mape_p50"], seeds["mape_p95"], seeds["share_within_5pct"]
+        lines.append(f"  over the {seeds['seeds']} seeds (median, range): MAPE {m['median']:.2f} ({m['min']:.2f}-"
+                     f"{m['max']:.2f}), 95th percentile {p95['median']:.1f}, within 5 % {100 * share['median']:.0f} % "
+                     f"({100 * share['min']:.0f}-{100 * share['max']:.0f} %), feed {seeds['feed_p50']['median']:.0f} g")
     return "\n".join(lines)
 
 
@@ -227,11 +265,12 @@ def run_config(run_dir: Path) -> dict:
     """The resolved configuration of a finished run directory (or one grid point's), its grid removed."""
     from omegaconf import OmegaConf
 
-    tables = run_dir / "q_tables.npz"
+    learnt = [run_dir / name for name in LEARNT_FILES if (run_dir / name).is_file()]
     hydra_dir = next((d / ".hydra" for d in (run_dir, run_dir.parent) if (d / ".hydra" / "config.yaml").is_file()),
                      None)
-    if not tables.is_file() or hydra_dir is None:
-        raise ValueError(f"{run_dir} is not a finished aquajax run directory (needs q_tables.npz and .hydra/)")
+    if not learnt or hydra_dir is None:
+        raise ValueError(f"{run_dir} is not a finished aquajax run directory (needs q_tables.npz or "
+                         f"policy_params.npz, and .hydra/)")
     cfg = OmegaConf.to_container(OmegaConf.load(hydra_dir / "config.yaml"), resolve=True)
     cfg["grid"] = {}
     return cfg
@@ -245,16 +284,29 @@ def measured_water(run_dir: Path, path: str) -> forcing.Forcing:
     return config.resolve(cfg).params.env.forcing
 
 
-def load_run(run_dir: Path) -> tuple[config.Setup, np.ndarray]:
-    """The setup and trained tables of a finished run directory (or one grid point's directory)."""
+def load_run(run_dir: Path):
+    """The setup and what it learnt, of a finished run directory (or one grid point's directory):
+    the trained tables (seeds, S, A), or a deep learner's :class:`aquajax.deeprun.Policies`."""
     run_dir = Path(run_dir)
     cfg = run_config(run_dir)
-    tables = run_dir / "q_tables.npz"
     point = json.loads((run_dir / "metrics.json").read_text()).get("point") or {}
     setup = config.resolve(cfg)
     setup = setup._replace(params=config.apply_point(setup.params, point))
-    with np.load(tables) as data:
+    if setup.deep is not None:
+        from aquajax import deeprun
+
+        return setup, deeprun.load(run_dir / deeprun.POLICY_FILE, setup)
+    with np.load(run_dir / "q_tables.npz") as data:
         return setup, data["q"]
+
+
+def load_tables(run_dir: Path, command: str) -> tuple[config.Setup, np.ndarray]:
+    """:func:`load_run` of a tabular run; one-line ValueError naming ``command`` for a deep learner's."""
+    setup, learnt = load_run(run_dir)
+    if setup.deep is not None:
+        raise ValueError(f"{run_dir} holds learner={setup.learner}'s networks; {command} reads a run's tables "
+                         f"(learner={'|'.join(learners.NAMES)})")
+    return setup, learnt
 
 
 def run(run_dir: Path, scenario_name: str, overrides: dict, cages: int, seed: int, mpc_cages: int,
@@ -274,21 +326,24 @@ def run(run_dir: Path, scenario_name: str, overrides: dict, cages: int, seed: in
     scenario = config.scenario(scenario_name, overrides)  # composed as aquajax-train disturbance=<name> would
     if unvisited is not None and unvisited not in policy.RULES:
         raise ValueError(f"unvisited={unvisited!r} is unknown; allowed: {list(policy.RULES)}")
-    setup, q = load_run(run_dir)
+    setup, learnt = load_run(run_dir)
     water = None if forcing_path is None else measured_water(run_dir, forcing_path)
+    if unvisited is not None and setup.deep is not None:
+        raise ValueError(f"unvisited={unvisited} is a table's rule; {run_dir} holds learner={setup.learner}'s networks")
     setup = setup if unvisited is None else setup._replace(unvisited=unvisited)
     config.check_warm_start(setup, "unvisited")  # a warm-started table deploys its argmax
     if mpc_cages == 0:
         setup = setup._replace(baselines=setup.baselines._replace(
             names=tuple(n for n in setup.baselines.names if n != "mpc")))
-    outcomes, _ = evaluate_policies(setup, policies(setup, q), scenario, cages, seed, mpc_cages, water)
+    outcomes, _ = evaluate_policies(setup, policies(setup, learnt), scenario, cages, seed, mpc_cages, water)
     target = float(np.asarray(setup.params.env.w_ref)[setup.static.env.horizon])
     rows = {name: summarise(o, target) for name, o in outcomes.items()}
     label = scenario_name if forcing_path is None else f"{scenario_name}+{Path(forcing_path).stem}"
     where = Path(run_dir) / "robustness" / label
     where.mkdir(parents=True, exist_ok=True)
     payload = {"scenario": scenario._asdict(), "forcing": forcing_path, "cages": cages, "seed": seed,
-               "target_final_weight": target, "unvisited": setup.unvisited, "policies": rows}
+               "target_final_weight": target, "unvisited": setup.unvisited, "policies": rows,
+               "over_seeds": over_seeds(rows)}
     (where / "robustness.json").write_text(json.dumps(payload, indent=2) + "\n")
     import matplotlib
 

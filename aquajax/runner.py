@@ -126,28 +126,18 @@ class FitResult(NamedTuple):
 class Interrupted(Exception):
     """Training stopped between two chunks on request; the checkpoint holds its state."""
 
-    def __init__(self, episodes: int, total: int, path: Path | None):
-        super().__init__(f"interrupted after {episodes}/{total} episodes")
-        self.episodes, self.total, self.path = episodes, total, path
+    def __init__(self, episodes: int, total: int, path: Path | None, unit: str = "episodes"):
+        super().__init__(f"interrupted after {episodes}/{total} {unit}")
+        self.episodes, self.total, self.path, self.unit = episodes, total, path, unit
 
 
 def _state_leaves(state: TrainState, changes: np.ndarray, steps: np.ndarray, chunks_done: int) -> dict:
     """A checkpoint's arrays: the state's leaves by their path (``state.learner.q``, ...) and the logs."""
-    leaves = {_name(path): np.asarray(x) for path, x in jax.tree_util.tree_flatten_with_path(state)[0]}
+    leaves = ckpt.by_path(state, "state.")
     leaves["policy_changes"] = changes
     leaves["env_steps"] = steps
     leaves["chunks_done"] = np.asarray(chunks_done)
     return leaves
-
-
-def _name(path) -> str:
-    return "state." + ".".join(str(getattr(k, "name", getattr(k, "idx", k))) for k in path)
-
-
-def _restored(state: TrainState, leaves: dict) -> TrainState:
-    """``state``'s structure with the checkpoint's arrays."""
-    paths, treedef = jax.tree_util.tree_flatten_with_path(state)
-    return jax.tree_util.tree_unflatten(treedef, [jnp.asarray(leaves[_name(p)]) for p, _ in paths])
 
 
 class _Progress:
@@ -314,7 +304,7 @@ def _resume(state: TrainState, checkpoint: Path | None, fingerprint: str):
                 if k.startswith("state.")}
     leaves, meta = ckpt.load(checkpoint)
     ckpt.check_compatible(meta, fingerprint, expected, Path(checkpoint))
-    state = _restored(state, leaves)
+    state = ckpt.from_paths(state, leaves, "state.")
     log.info("resuming from %s after %d episodes", checkpoint, int(np.asarray(state.episode).max()))
     return state, leaves["policy_changes"], np.asarray(leaves["env_steps"], np.int64), int(leaves["chunks_done"])
 

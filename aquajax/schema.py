@@ -105,6 +105,25 @@ def _growth_overrides(key: str, value: dict, names: Names) -> dict:
     return value
 
 
+def _rejax_settings(key: str, value: dict, names: Names) -> dict:
+    """rejax's keywords: numbers, booleans, names and lists of them (which ones rejax reads is
+    checked against the agent's class, in aquajax.config)."""
+    for name, v in value.items():
+        entries = v if isinstance(v, list) else [v]
+        if name == "agent_kwargs" and isinstance(v, Mapping):
+            entries = [x for y in v.values() for x in (y if isinstance(y, list) else [y])]
+        if not all(isinstance(x, (bool, int, float, str)) for x in entries):
+            raise ValueError(f"{key}.{name}={v!r} must be a number, true/false, a name or a list of them")
+    return value
+
+
+def _observations(key: str, value: list, names: Names) -> list:
+    unknown = [n for n in value if n not in names["observation"]]
+    if unknown or len(set(value)) != len(value):
+        raise ValueError(f"{key}={value!r}: each entry once, from {list(names['observation'])}")
+    return value
+
+
 _GROWTH_VALUE = setting(0.0)  # a grid's value of growth.<field>: any finite number (the model checks it)
 
 
@@ -148,6 +167,12 @@ class LearnerConfig:
     traces: str | None = setting(None, names="traces")  # q_lambda: accumulating or replacing traces
     trace_length: int | None = setting(None, at_least(1, " (steps a trace keeps)"))  # q_lambda's ring buffer
     planning_steps: int | None = setting(None, at_least(0, " (planning updates per env step)"))  # dyna_q
+    # The deep learners' (learner=ppo|dqn|sac, aquajax.deeprun):
+    rejax: dict[str, Any] | None = setting(None, check=_rejax_settings)  # rejax's keywords, e.g. total_timesteps
+    actions: str | None = setting(None, names="deep_actions")  # grid (the table's actions) or continuous
+    observe: list[str] | None = setting(None, check=_observations)  # additions to [w, t, w_ref]: water, error
+    chunks: int | None = setting(None, at_least(1, " (training chunks: progress and checkpoint after each)"))
+    cages: int | None = setting(None, at_least(1, " (disturbed cages per seed, train.disturbance=true)"))
 
 
 @dataclass
@@ -353,7 +378,7 @@ def _walk(key: str) -> tuple[dataclasses.Field | None, Any, str]:
         tp = get_type_hints(cls)[part]
         if dataclasses.is_dataclass(tp):
             cls = tp
-        elif i == len(parts) - 1 or get_origin(tp) is dict:
+        elif i == len(parts) - 1 or get_origin(_optional(tp)[0]) is dict:
             return known[part], tp, ".".join(parts[i + 1:])
         else:
             raise KeyError(f"{key} is not a setting: {'.'.join(parts[:i + 1])} is one")
@@ -469,7 +494,7 @@ def check_key(key: str, value: Any, names: Names) -> None:
     if not rest:
         check_value(key, f, tp, value, names)
         return
-    entry = get_args(tp)[1]
+    entry = get_args(_optional(tp)[0])[1]
     try:
         value = _typed(entry, value)
     except _Mismatch:

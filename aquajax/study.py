@@ -293,7 +293,11 @@ def _jobs(mdp: str, experiments: list[str], overrides: list[str]) -> list[Job]:
     for experiment in experiments:
         for job_overrides, subdir in expand(experiment, mdp, overrides):
             cfg = config.compose(job_overrides)
-            jobs.append(Job(experiment, tuple(job_overrides), subdir, cfg, config.resolve(cfg)))
+            setup = config.resolve(cfg)
+            if setup.deep is not None:
+                raise ValueError(f"learner={setup.learner}: aquajax-study trains tables together; a deep learner "
+                                 f"trains with aquajax-train learner={setup.learner}")
+            jobs.append(Job(experiment, tuple(job_overrides), subdir, cfg, setup))
     return jobs
 
 

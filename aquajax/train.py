@@ -150,8 +150,8 @@ def stop_memory(static: TrainStatic) -> str:
 
 def check_static(static: TrainStatic) -> None:
     """Raise ValueError (one line) on unusable static settings, before compiling."""
-    if static.learner not in learners.NAMES:
-        raise ValueError(f"unknown learner {static.learner!r}; allowed: {list(learners.NAMES)}")
+    if static.learner not in learners.NAMES + learners.DEEP:
+        raise ValueError(f"unknown learner {static.learner!r}; allowed: {list(learners.NAMES + learners.DEEP)}")
     if static.stop_on not in STOP_ON:
         raise ValueError(f"unknown train.stop_on {static.stop_on!r}; allowed: {list(STOP_ON)}")
     if static.episode_end not in EPISODE_ENDS:
@@ -174,7 +174,8 @@ def check_static(static: TrainStatic) -> None:
     if (static.episodes + 1) * static.env.n_actions >= 2**31:
         raise ValueError(f"train.episodes={static.episodes} x {static.env.n_actions} actions exceed the "
                          "stopping rule's int32 memory; train fewer episodes per run")
-    make_learner(static)  # its static settings (learner.*), checked by the learner
+    if static.learner not in learners.DEEP:  # a deep learner's settings: aquajax.deeprun.check
+        make_learner(static)  # its static settings (learner.*), checked by the learner
 
 
 def check_agent(agent: AgentParams) -> None:

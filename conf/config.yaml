@@ -9,7 +9,7 @@ defaults:
   - growth: thailand
   - reward: l2
   - disturbance: none
-  - learner: q_learning    # the tabular learner (conf/learner/<name>.yaml, aquajax/learners/<name>.py); mdp=tuned: q_lambda
+  - learner: q_learning    # the learner (conf/learner/<name>.yaml: a table's, aquajax/learners/, or ppo|dqn|sac, rejax's); mdp=tuned: q_lambda
   - mdp: tuned             # tuned | tracking | literal | authors_code: see docs/configuration.md
 
 experiment: null           # name of the experiment (set by conf/experiment/*.yaml)
@@ -127,8 +127,10 @@ hydra:
         aquajax-train '+grid={agent.alpha: [0.1, 0.5]}'      # a numeric grid in one compiled call
         aquajax-train -m reward=l2,l1 hydra/launcher=joblib_2cores  # a sweep, 2 jobs at a time
         aquajax-train +experiment=paper_table5 mdp=tracking  # a paper table (docs/reproduction.md)
+        aquajax-train learner=ppo                            # deep RL from rejax (the [deeprl] extra)
         aquajax-train resume=true hydra.run.dir=DIR          # continue a killed run
-      Outputs: the Hydra run directory (metrics.json, baselines.json, q_tables.npz, schedule.csv, figures).
+      Outputs: the Hydra run directory (metrics.json, baselines.json, q_tables.npz or policy_params.npz,
+      schedule.csv, figures).
       Any value: key=value (see conf/config.yaml); Hydra's own options: --hydra-help.
     template: |
       ${hydra.help.header}

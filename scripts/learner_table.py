@@ -1,4 +1,4 @@
-"""Every tabular learner on the default cage task and the Fig. 6 tank task, beside the yardsticks.
+"""Every learner on the default cage task and the Fig. 6 tank task, beside the yardsticks.
 
     .venv/bin/python scripts/learner_table.py [--tasks cage tank] [--learners q_learning dyna_q ...]
                                               [--seeds 10] [OVERRIDE ...]
@@ -9,7 +9,10 @@ training wall time (compilation included), and the gap to the best table (``tabl
 the learner's mean MAPE over the best table's. The yardsticks (oracle, table search, table DP,
 inverse, feedback) are solved once per task and printed below it. Extra overrides (e.g.
 ``train.episodes=5000``) apply to every run; a learner given as ``NAME:KEY=VALUE,KEY=VALUE`` adds
-its own (e.g. ``q_learning:agent.q_init_from=dp,agent.eps0=0.05``, a warm start).
+its own (e.g. ``q_learning:agent.q_init_from=dp,agent.eps0=0.05``, a warm start). The deep
+learners (``ppo``, ``dqn``, ``sac``: the ``[deeprl]`` extra) are named as the tabular ones are,
+e.g. ``ppo:learner.actions=grid``; their episodes are their env steps over the culture period.
+Without ``--learners``, the tabular learners.
 """
 
 from __future__ import annotations
@@ -28,7 +31,12 @@ def _run(overrides: list[str]):
 
     setup = config.resolve(config.compose(overrides))
     t0 = time.perf_counter()
-    (result,), info = pipeline.run(setup, progress=False)
+    if setup.deep is not None:  # ppo, dqn, sac: rejax's agents (the [deeprl] extra)
+        from aquajax import deeprun
+
+        (result,), info, _ = deeprun.run(setup, progress=False)
+    else:
+        (result,), info = pipeline.run(setup, progress=False)
     return result, info, time.perf_counter() - t0
 
 

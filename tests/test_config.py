@@ -60,8 +60,8 @@ def test_names_the_schema_is_given_are_their_modules():
     fields = [f.name for f in dataclasses.fields(schema.DisturbanceConfig)]
     assert fields == list(disturbance.Scenario._fields)
     assert disturbance.from_config(dataclasses.asdict(schema.DisturbanceConfig())) == disturbance.NONE
-    assert config.names()["learner"] == tuple(learners.NAMES)
-    assert config.groups()["learner"] == sorted(learners.NAMES)  # one config file per learner
+    assert config.names()["learner"] == tuple(learners.NAMES) + learners.DEEP
+    assert config.groups()["learner"] == sorted(learners.NAMES + learners.DEEP)  # one config file per learner
 
 
 def test_the_learner_group_reaches_the_setup():

@@ -1,5 +1,6 @@
 """Deep RL through rejax: the adapter steps as aquajax.env does, clips continuous actions to the
-grid's bounds, and a tiny PPO and DQN train every seed in one call, the same twice."""
+grid's bounds, observes the water and the weight's error, grows every episode of a bank on one of
+its cages; tests/test_deeprun.py trains the agents."""
 
 import sys
 
@@ -8,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import config, deeprl, env, metrics
+from aquajax import config, deeprl, env
 
 SHORT = ["reference.last_day=57", "discretise.w_max=80"]
 
@@ -52,11 +53,38 @@ def test_a_continuous_action_outside_the_bounds_is_clipped_before_the_model():
     np.testing.assert_allclose(space.low, [p.feed_levels[0], p.temperatures[0]])
 
 
-def test_the_water_joins_the_observation_as_the_model_weighs_it():
-    setup, fish = _fish(observation=deeprl.Observation(water=True))
-    obs, _ = fish.reset(None, fish.default_params)
-    assert obs.shape == (6,) and fish.observation_space(fish.default_params).shape == (6,)
-    assert 0.0 <= float(obs[4]) <= 1.0 and 0.0 <= float(obs[5]) <= 1.0  # sigma(DO), v(UIA)
+def test_the_water_and_the_error_join_the_observation():
+    setup, fish = _fish(observation=deeprl.Observation(water=True, error=True))
+    p = setup.params.env
+    obs, state = fish.reset(None, fish.default_params)
+    assert obs.shape == (7,) and fish.observation_space(fish.default_params).shape == (7,)
+    assert 0.0 <= float(obs[5]) <= 1.0 and 0.0 <= float(obs[6]) <= 1.0  # sigma(DO), v(UIA)
+    for w in (5.0, 9.0):
+        seen = fish.observe_state(state._replace(w=jnp.float32(w)), p)
+        assert float(seen[3]) == pytest.approx(w / float(p.w_ref[0]) - 1.0, rel=1e-6)  # the weight's error
+
+
+def test_every_episode_of_a_bank_grows_on_one_of_its_cages():
+    setup, _ = _fish()
+    p, cfg = setup.params.env, setup.static.env
+    bank = jax.tree_util.tree_map(lambda x: jnp.stack([x] * 4), p)  # four cages: stocking, h and water of their own
+    offsets = jnp.asarray([-2.0, -1.0, 1.0, 2.0])
+    bank = bank._replace(w0=jnp.asarray([4.0, 5.0, 6.0, 7.0]),
+                         growth=bank.growth._replace(h=p.growth.h * (1 + offsets / 10)),
+                         forcing=bank.forcing._replace(T=bank.forcing.T + offsets[:, None]))
+    banked = deeprl.Fish(cfg, p, deeprl.Observation(water=True), bank=bank)
+    params, keys = banked.default_params, jax.random.split(jax.random.PRNGKey(0), 12)
+    obs, states = jax.jit(jax.vmap(banked.reset, in_axes=(0, None)))(keys, params)
+    cages = jax.tree_util.tree_map(lambda x: x[states.cage], bank)  # each episode's cage
+    np.testing.assert_allclose(states.fish.w, cages.w0, rtol=1e-6)  # stocked as its cage is
+    np.testing.assert_allclose(obs, jax.vmap(banked.observe_state)(states.fish, cages), rtol=1e-6)
+    action = jnp.int32(3)
+    _, moved, reward, _, _ = jax.jit(jax.vmap(banked.step, in_axes=(0, 0, None, None)))(keys, states, action, params)
+    _, expected, r, _, _ = jax.jit(jax.vmap(lambda k, s, c: env.step(k, s, action, c, cfg)))(keys, states.fish, cages)
+    np.testing.assert_allclose(moved.fish.w, expected.w, rtol=1e-6)
+    np.testing.assert_allclose(reward, r, rtol=1e-6)
+    np.testing.assert_array_equal(moved.cage, states.cage)
+    assert len(set(np.asarray(states.cage).tolist())) > 1  # the draws reach several cages
 
 
 def test_wrong_agents_and_a_missing_extra_are_one_line_errors(monkeypatch):
@@ -68,22 +96,3 @@ def test_wrong_agents_and_a_missing_extra_are_one_line_errors(monkeypatch):
     monkeypatch.setitem(sys.modules, "rejax", None)
     with pytest.raises(ValueError, match=r"pip install -e '\.\[deeprl\]'"):
         deeprl.agent("ppo", grid, {})
-
-
-@pytest.mark.slow  # two agents compiled, about 40 s: make test-all
-@pytest.mark.parametrize("name, settings", [
-    ("ppo", dict(num_envs=8, num_steps=32, num_minibatches=4, num_epochs=2, normalize_rewards=True)),
-    ("dqn", dict(num_envs=4, buffer_size=2048, fill_buffer=256, batch_size=32)),
-])
-def test_tiny_agents_train_every_seed_and_repeat_themselves(name, settings):
-    setup, fish = _fish()
-    agent = deeprl.agent(name, fish, dict(settings, total_timesteps=2048, eval_freq=2048,
-                                          skip_initial_evaluation=True, gamma=0.99))
-    first, again = deeprl.train(agent, seeds=2, seed=3), deeprl.train(agent, seeds=2, seed=3)
-    # rejax builds a new train-state class per call: compare the leaves
-    leaves, repeated = jax.tree_util.tree_leaves(first), jax.tree_util.tree_leaves(again)
-    assert len(leaves) == len(repeated) and all(np.array_equal(a, b) for a, b in zip(leaves, repeated, strict=True))
-    rollouts = deeprl.rollouts(agent, first, fish, setup.params.env)
-    assert rollouts.w.shape == (2, setup.static.env.horizon + 1)
-    scores = metrics.summary(rollouts.w, rollouts.w_ref, rollouts.ration)
-    assert np.all(np.isfinite(np.asarray(scores["mape"])))

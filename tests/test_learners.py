@@ -82,11 +82,12 @@ def test_unknown_learner_is_named():
 
 
 def test_every_learner_module_has_its_config_file():
-    """Adding a learner is one module and one config file: the two lists are the same."""
+    """Adding a learner is one module and one config file: the two lists are the same (the deep
+    learners are rejax's, each with its config file)."""
     from aquajax import config
 
     files = sorted(p.stem for p in (config.conf_dir() / "learner").glob("*.yaml"))
-    assert files == list(learners.NAMES) and "q_learning" in files
+    assert files == sorted(learners.NAMES + learners.DEEP) and "q_learning" in files
 
 
 # ----------------------------------------------------------------------------- the other learners, by hand

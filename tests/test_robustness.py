@@ -100,3 +100,20 @@ def test_robustness_command_on_a_run_directory(tmp_path):
     assert len(bad.stderr.strip().splitlines()) == 1
     missing = _robustness_cli([str(tmp_path / "nowhere")], tmp_path)
     assert missing.returncode == 2 and "not a finished aquajax run directory" in missing.stderr
+
+
+def test_the_learnt_policies_are_summarised_over_their_seeds():
+    def row(p50, p95, share, feed):
+        return {"mape": {"p50": p50, "p95": p95}, "share_within_5pct": share, "total_food": {"p50": feed}}
+
+    rows = {"q_seed0": row(4.0, 9.0, 0.5, 300.0), "q_seed1": row(6.0, 11.0, 1.0, 310.0),
+            "q_seed2": row(5.0, 30.0, 0.0, 320.0), "inverse": row(0.1, 0.2, 1.0, 900.0)}
+    found = robustness.over_seeds(rows)
+    assert found["seeds"] == 3
+    assert found["mape_p50"] == {"median": 5.0, "min": 4.0, "max": 6.0}
+    assert found["mape_p95"]["median"] == 11.0 and found["share_within_5pct"]["median"] == 0.5
+    assert found["feed_p50"] == {"median": 310.0, "min": 300.0, "max": 320.0}
+    assert robustness.over_seeds({"inverse": rows["inverse"]}) is None
+    assert "over the 3 seeds (median, range): MAPE 5.00 (4.00-6.00)" in robustness.table(
+        {k: dict(v, cages=8, seconds=0.1, final_weight={"p50": 400.0}, mape=dict(v["mape"], p5=0.0))
+         for k, v in rows.items()}, "all")

@@ -79,3 +79,10 @@ def test_bad_names_are_refused(capsys):
     with pytest.raises(SystemExit):
         study.main(["fast"])
     assert "unknown MDP preset 'fast'" in capsys.readouterr().err
+
+
+def test_a_deep_learner_is_refused_before_anything_trains(capsys):
+    with pytest.raises(SystemExit) as err:
+        study.main(["tracking", "--experiments", "paper_fig5_cage", "--", "learner=ppo"])
+    assert err.value.code == 2
+    assert "learner=ppo: aquajax-study trains tables together" in capsys.readouterr().err

@@ -13,6 +13,9 @@ config file: the package's modules are the registry.
 - ``expected_sarsa``: the target's next value is its expectation under the episode's
   epsilon-greedy policy;
 - ``dyna_q``: Q-learning plus planning updates from a table model of the transitions seen.
+
+:data:`DEEP` names the deep learners (rejax's agents, the ``[deeprl]`` extra): they train with
+:mod:`aquajax.deeprun`, not with this package's trainer, and read :data:`DEEP_SETTINGS`.
 """
 
 from __future__ import annotations
@@ -26,6 +29,10 @@ from typing import Any
 from aquajax.learners.base import AgentParams, Learner, Shape, Transition, Written, check_params
 
 NAMES = tuple(sorted(m.name for m in pkgutil.iter_modules(__path__) if m.name != "base"))
+DEEP = ("dqn", "ppo", "sac")  # rejax's agents (aquajax.deeprl), conf/learner/<name>.yaml
+DEEP_SETTINGS = ("rejax", "actions", "observe", "chunks", "cages")  # the learner.* keys a deep learner reads
+DEEP_ACTIONS = ("grid", "continuous")  # learner.actions: the table's action grid, or a continuous f (and T)
+OBSERVATIONS = ("water", "error")  # learner.observe: the day's water; the weighed weight's relative error
 
 
 def _module(name: str):
@@ -36,7 +43,10 @@ def _module(name: str):
 
 def settings(name: str) -> tuple[str, ...]:
     """The ``learner.*`` keys learner ``name`` reads (its module's ``SETTINGS``): static ones are
-    keyword arguments of its ``make``, the others fields of :class:`AgentParams`."""
+    keyword arguments of its ``make``, the others fields of :class:`AgentParams`; a deep
+    learner's are :data:`DEEP_SETTINGS`."""
+    if name in DEEP:
+        return DEEP_SETTINGS
     return tuple(_module(name).SETTINGS)
 
 
@@ -51,5 +61,6 @@ def make(name: str, shape: Shape, options: Mapping[str, Any] | Iterable[tuple[st
     return module.make(shape, **options)
 
 
-__all__ = ["NAMES", "AgentParams", "Learner", "Shape", "Transition", "Written", "check_params", "make",
+__all__ = ["DEEP", "DEEP_ACTIONS", "DEEP_SETTINGS", "NAMES", "OBSERVATIONS", "AgentParams",
+           "Learner", "Shape", "Transition", "Written", "check_params", "make",
            "settings"]

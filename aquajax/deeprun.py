@@ -1,0 +1,230 @@
+"""``aquajax-train learner=ppo|dqn|sac``: rejax's deep agents trained on a resolved setup and judged
+as a table is.
+
+    setup = config.resolve(config.compose(["learner=ppo"]))
+    results, info, policies = deeprun.run(setup)   # [PointResult] (one point), RunInfo, the policies
+    deeprun.save(run_dir / deeprun.POLICY_FILE, policies)
+
+Every seed trains in one jitted ``vmap`` (seed i from ``split(PRNGKey(seed), seeds)[i]``), in
+``learner.chunks`` chunks: rejax's ``train(train_state=...)`` continues a train state for the
+chunk's steps, so that progress (the deterministic policy's median MAPE over the seeds), a
+checkpoint and a requested stop come between chunks, as for the tables. DQN's exploration
+schedule is stretched to the chunk (``exploration_fraction``) so that it spans the whole run.
+
+The agent acts on a :class:`aquajax.deeprl.Fish` of the run's system: the action grid
+(``learner.actions=grid``) or a continuous feeding level and tank temperature (``continuous``);
+``learner.observe`` adds the day's water and the weighed weight's relative error to
+``[w, t, w_ref]``. With ``train.disturbance=true`` each seed draws ``learner.cages`` cages from
+the disturbance scenario (seed i from
+``fold_in(PRNGKey(train.disturbance_seed), i)``, as the tables' cages) and every episode starts
+on one of them at random. Evaluation is the deterministic policy's rollout (the most probable
+action, the Gaussian's mean) on the nominal system, with the metrics and baselines of a table.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from aquajax import checkpoint as ckpt
+from aquajax import config, metrics, pipeline, runner
+
+log = logging.getLogger("aquajax")
+POLICY_FILE = "policy_params.npz"  # the run directory's deep policies: every seed's acting parameters
+OWNED = ("env", "env_params", "eval_callback", "eval_freq", "skip_initial_evaluation", "actor", "critic")
+
+
+class Policies(NamedTuple):
+    """A run's deep policies: the agent (settings and networks) and each seed's acting parameters."""
+
+    algo: Any  # rejax's agent on the run's Fish
+    fish: Any  # aquajax.deeprl.Fish
+    params: dict  # deeprl.policy_of's leaves, a leading seed axis
+
+
+def _deeprl():
+    from aquajax import deeprl  # needs the [deeprl] extra
+
+    return deeprl
+
+
+def check(name: str, deep: dict) -> None:
+    """One-line ValueError where ``learner.*`` settings of deep learner ``name`` are unusable:
+    rejax's keywords must be its agent's (``OWNED`` ones are aquajax's), DQN needs the grid."""
+    deeprl = _deeprl()
+    rejax = deeprl._rejax()
+    cls = rejax.get_algo(name)
+    fields = {f.name for f in dataclasses.fields(cls)}
+    allowed = sorted((fields - set(OWNED) - {"agent"}) | {"agent_kwargs"} | ({"agent"} if name == "dqn" else set()))
+    for key in deep["rejax"]:
+        if key not in allowed:
+            raise ValueError(f"learner.rejax.{key} is not a setting of rejax's {cls.__name__} or is aquajax's own; "
+                             f"allowed: {allowed}")
+    for key in ("total_timesteps", "num_envs", "num_steps", "num_minibatches", "num_epochs", "batch_size"):
+        value = deep["rejax"].get(key)
+        if key == "total_timesteps" and value is None:
+            raise ValueError(f"learner.rejax.total_timesteps must be set for learner={name}")
+        if value is not None and not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
+            raise ValueError(f"learner.rejax.{key}={value!r} is out of range; allowed: a whole number >= 1")
+    if name == "dqn" and "hidden_layer_sizes" in (deep["rejax"].get("agent_kwargs") or {}):
+        raise ValueError("learner.rejax.agent_kwargs.hidden_layer_sizes: rejax's DQN fixes its network at (64, 64); "
+                         "allowed agent_kwargs: activation")
+    if name in deeprl.DISCRETE_ONLY and deep["actions"] == "continuous":
+        raise ValueError(f"learner.actions=continuous: learner={name} needs the action grid; allowed: grid")
+
+
+def fish_of(setup: config.Setup):
+    """The setup's :class:`aquajax.deeprl.Fish` (nominal: no bank of cages)."""
+    deeprl = _deeprl()
+    seen = deeprl.Observation(water="water" in setup.deep["observe"], error="error" in setup.deep["observe"])
+    return deeprl.Fish(setup.static.env, setup.params.env, seen, continuous=setup.deep["actions"] == "continuous")
+
+
+def agent_of(setup: config.Setup, fish=None):
+    """rejax's agent of the setup (``learner.rejax``) on ``fish`` (default :func:`fish_of`)."""
+    fish = fish_of(setup) if fish is None else fish
+    return _deeprl().agent(setup.learner, fish, dict(setup.deep["rejax"], skip_initial_evaluation=True))
+
+
+def banks(setup: config.Setup):
+    """Each seed's disturbed cages for training (leaves (seeds, cages, ...); the tables' draws,
+    :func:`aquajax.config.training_systems`), or None."""
+    if setup.train_disturbance is None:
+        return None
+    nominal = jax.tree_util.tree_map(lambda x: jnp.repeat(jnp.asarray(x)[None], setup.seeds, axis=0), setup.params.env)
+    return config.training_systems(setup, nominal, 1, cages=setup.deep["cages"])
+
+
+def _chunk_agent(algo, total: int, chunks: int, fish):
+    """The agent that trains one chunk of ``ceil(total / chunks)`` steps from a given train state;
+    its evaluation is the deterministic policy's MAPE on the nominal system."""
+    steps = -(-total // chunks)
+    deeprl = _deeprl()
+
+    def mape(agent, ts, rng):
+        r = deeprl.rollout(agent, deeprl.policy_of(agent, ts), fish, fish.default_params.env)
+        return metrics.summary(r.w, r.w_ref, r.ration)["mape"]
+
+    changes = dict(total_timesteps=steps, eval_freq=steps, skip_initial_evaluation=True, eval_callback=mape)
+    if hasattr(algo, "exploration_fraction"):  # DQN's epsilon decays over fraction x total_timesteps
+        changes["exploration_fraction"] = algo.exploration_fraction * total / steps
+    return algo.replace(**changes)
+
+
+def fit(setup: config.Setup, algo, progress: bool = True, checkpoint: Path | None = None,
+        should_stop: Callable[[], bool] | None = None):
+    """Train every seed of ``setup`` with ``algo``, chunk by chunk; (train states, seconds,
+    compile seconds). ``checkpoint``: resumed from if it holds this configuration's state, written
+    after every chunk; ``should_stop``: polled after every chunk (True: checkpoint, then
+    :class:`aquajax.runner.Interrupted`)."""
+    chunks, total = setup.deep["chunks"], setup.deep["rejax"]["total_timesteps"]
+    nominal = algo.env_params
+    bank = banks(setup)
+    chunk = _chunk_agent(algo, total, chunks, algo.env)
+    keys = jax.random.split(jax.random.PRNGKey(setup.seed), setup.seeds)
+    def with_bank(agent, b):  # the seed's own cages (None: the nominal system, an empty pytree under vmap)
+        return agent.replace(env_params=nominal.replace(bank=b))
+
+    init = jax.jit(jax.vmap(lambda k, b: with_bank(algo, b).init_state(k)))
+    step = jax.jit(jax.vmap(lambda ts, b: with_bank(chunk, b).train(train_state=ts)))
+    states, done = init(keys, bank), 0
+    fingerprint = config.fingerprint(setup)
+    if checkpoint is not None and Path(checkpoint).is_file():
+        leaves, meta = ckpt.load(checkpoint)
+        ckpt.check_compatible(meta, fingerprint, {k: list(v.shape) for k, v in ckpt.by_path(states, "state.").items()},
+                              Path(checkpoint))
+        states, done = ckpt.from_paths(states, leaves, "state."), int(leaves["chunks_done"])
+        log.info("resuming from %s after %d/%d chunks", checkpoint, done, chunks)
+    bar = _Bar(chunks, done, progress)
+    t0 = time.perf_counter()
+    took = []  # seconds of each chunk of this call (the first compiles)
+    for k in range(done, chunks):
+        states, mape = step(states, bank)
+        mape = np.asarray(jax.block_until_ready(mape)).reshape(setup.seeds, -1)[:, -1]
+        took.append(time.perf_counter() - t0 - sum(took))
+        if checkpoint is not None:
+            ckpt.save(checkpoint, dict(ckpt.by_path(states, "state."), chunks_done=np.asarray(k + 1)),
+                      {"fingerprint": fingerprint})
+        bar.update(k + 1, int(np.asarray(states.global_step).max()), float(np.median(mape)))
+        if should_stop is not None and should_stop() and k + 1 < chunks:
+            bar.close()
+            raise runner.Interrupted(k + 1, chunks, checkpoint, unit="chunks")
+    bar.close()
+    compile_seconds = max(took[0] - float(np.median(took[1:])), 0.0) if len(took) > 1 else sum(took)
+    return states, sum(took), compile_seconds
+
+
+class _Bar:
+    """Progress after every chunk: a tqdm bar on a terminal, a log line otherwise."""
+
+    def __init__(self, chunks: int, done: int, enabled: bool):
+        self.chunks, self.enabled, self.bar = chunks, enabled, None
+        if enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=chunks, initial=done, unit="chunk", desc="[aquajax] training", file=sys.stderr)
+
+    def update(self, done: int, steps: int, mape: float) -> None:
+        text = f"env steps {steps:,} per seed, deterministic policy's MAPE {mape:.2f} % (median)"
+        if self.bar is not None:
+            self.bar.n = done
+            self.bar.set_postfix_str(text, refresh=True)
+        elif self.enabled:
+            log.info("[aquajax] chunk %d/%d, %s", done, self.chunks, text)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run(setup: config.Setup, progress: bool = True, checkpoint: Path | None = None,
+        should_stop: Callable[[], bool] | None = None, after_training: Callable[[], None] | None = None,
+        ) -> tuple[list[pipeline.PointResult], pipeline.RunInfo, Policies]:
+    """Train (:func:`fit`), then evaluate every seed's deterministic policy on the nominal system
+    and run the setup's baselines: the run's one :class:`aquajax.pipeline.PointResult` (no table
+    fields), its :class:`aquajax.pipeline.RunInfo` and its :class:`Policies`."""
+    deeprl = _deeprl()
+    algo = agent_of(setup)
+    states, seconds, compile_seconds = fit(setup, algo, progress, checkpoint, should_stop)
+    if after_training is not None:
+        after_training()
+    found = Policies(algo, algo.env, jax.device_get(deeprl.policies(algo, states)))
+    steps = np.asarray(states.global_step, np.int64)
+    result = judge(setup, found, steps // setup.static.env.horizon)
+    return [result], pipeline.RunInfo(seconds, compile_seconds, int(steps.sum()), setup.seeds), found
+
+
+def judge(setup: config.Setup, found: Policies, episodes: np.ndarray) -> pipeline.PointResult:
+    """The deterministic policies' rollouts and metrics on the nominal system, beside the baselines."""
+    rollouts = jax.device_get(_deeprl().rollouts(found.algo, found.params, found.fish, setup.params.env))
+    scores = {k: np.asarray(v) for k, v in metrics.summary(rollouts.w, rollouts.w_ref, rollouts.ration).items()}
+    baselines = pipeline.point_baselines(setup)
+    return pipeline.PointResult(
+        point={}, q=None, policy=None, tried=None, episodes=np.asarray(episodes), converged=None,
+        policy_changes=None, rollout=rollouts, metrics=scores, objective=np.asarray(rollouts.reward).sum(axis=-1),
+        baselines=baselines, dp_agreement=None)
+
+
+def save(path: Path, found: Policies) -> None:
+    """``POLICY_FILE``: every seed's acting parameters by their path (npz, no pickle)."""
+    np.savez_compressed(path, **ckpt.by_path(found.params, "policy."))
+
+
+def load(path: Path, setup: config.Setup) -> Policies:
+    """The :class:`Policies` of a run directory's ``POLICY_FILE``, on the run's setup."""
+    deeprl = _deeprl()
+    algo = agent_of(setup)
+    template = jax.eval_shape(jax.vmap(lambda k: deeprl.policy_of(algo, algo.init_state(k))),
+                              jax.random.split(jax.random.PRNGKey(0), setup.seeds))
+    with np.load(path) as data:
+        leaves = {k: data[k] for k in data.files}
+    return Policies(algo, algo.env, ckpt.from_paths(template, leaves, "policy."))

@@ -1,0 +1,141 @@
+"""aquajax-train learner=ppo|dqn|sac: a deep run writes a tabular run's outputs and its networks (npz),
+repeats itself, resumes from its checkpoint to the same policies, and aquajax-robustness reads it."""
+
+import json
+import signal
+import time
+
+import commands
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from aquajax import cli, config, robustness
+
+SHORT = ["reference.last_day=57", "discretise.w_max=80", "train.seeds=2", "baselines=[inverse]", "learner.chunks=2"]
+TINY = {"ppo": ["learner=ppo", "learner.rejax.total_timesteps=2048", "learner.rejax.num_envs=8",
+                "learner.rejax.num_steps=32", "learner.rejax.num_minibatches=4", "learner.rejax.num_epochs=2"],
+        "dqn": ["learner=dqn", "learner.rejax.total_timesteps=2048", "learner.rejax.num_envs=8",
+                "learner.rejax.buffer_size=2048", "learner.rejax.fill_buffer=256", "learner.rejax.batch_size=32"]}
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (["learner.rejax.num_envs=0"], r"learner.rejax.num_envs=0 is out of range; allowed: a whole number >= 1"),
+    (["+learner.rejax.eval_freq=10"], r"learner.rejax.eval_freq is not a setting of rejax's PPO"),
+    (["+learner.rejax.colour=1"], r"learner.rejax.colour is not a setting of rejax's PPO"),
+    (["learner=dqn", "learner.actions=continuous"], r"learner=dqn needs the action grid"),
+    (["learner=dqn", "+learner.rejax.agent_kwargs.hidden_layer_sizes=[8]"], r"fixes its network"),
+    (["+grid={learner.trace_decay: [0.1, 0.2]}"], r"grid=.* needs a tabular learner"),
+    (["agent.q_init_from=dp"], r"agent.q_init_from=dp warm-starts a table"),
+    (["learner.observe=[water,salt]"], r"learner.observe=\['water', 'salt'\]: each entry once, from"),
+    (["learner.actions=both"], r"learner.actions='both' is unknown; allowed: \['grid', 'continuous'\]"),
+    (["learner.trace_decay=0.5"], r"learner.trace_decay=0.5 is not a setting of learner=ppo"),
+])
+def test_bad_deep_settings_are_one_line_errors_before_anything_compiles(overrides, message):
+    learner = [o for o in overrides if o.startswith("learner=")] or ["learner=ppo"]
+    rest = [o for o in overrides if not o.startswith("learner=")]
+    with pytest.raises(ValueError, match=message):
+        config.resolve(config.compose(["reference.last_day=57", *learner, *rest]))
+
+
+def _train(name, outdir, *extra):
+    """In process, what aquajax-train runs inside Hydra, Hydra's record of the configuration included."""
+    cfg = config.compose([*SHORT, *TINY[name], *extra])
+    (outdir / ".hydra").mkdir(parents=True, exist_ok=True)
+    OmegaConf.save(cfg, outdir / ".hydra" / "config.yaml")
+    return cli.train_from_config(cfg, outdir)
+
+
+def _policies(run_dir):
+    with np.load(run_dir / "policy_params.npz") as data:
+        return {k: data[k] for k in data.files}
+
+
+@pytest.fixture(scope="module")
+def ppo_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ppo") / "run"
+    _train("ppo", out)
+    return out
+
+
+@pytest.mark.slow  # a tiny agent compiled twice, 30-60 s each: make test-all
+@pytest.mark.parametrize("name", ["ppo", "dqn"])
+def test_a_tiny_deep_run_writes_every_output_and_repeats_itself(tmp_path, ppo_run, name):
+    first = ppo_run if name == "ppo" else tmp_path / "first"
+    if name != "ppo":
+        _train(name, first)
+    _train(name, tmp_path / "again")
+    for out in (first, tmp_path / "again"):
+        for file in ("metrics.json", "baselines.json", "schedule.csv", "growth.png", "policy_params.npz"):
+            assert (out / file).is_file(), file
+        assert not (out / "q_tables.npz").exists() and not (out / "checkpoint.npz").exists()
+    a, b = _policies(first), _policies(tmp_path / "again")
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    assert all(v.shape[0] == 2 for v in a.values())  # a leading seed axis
+    m = json.loads((first / "metrics.json").read_text())
+    assert m["mape"]["per_seed"] == json.loads((tmp_path / "again" / "metrics.json").read_text())["mape"]["per_seed"]
+    assert np.all(np.isfinite(m["mape"]["per_seed"])) and "converged" not in m
+    assert m["settings"]["learner"] == name and m["settings"]["learner_settings"]["rejax"]["total_timesteps"] == 2048
+    assert "episodes" not in m["settings"] and m["settings"]["timing"]["env_steps"] >= 2 * 2048
+    assert len((first / "schedule.csv").read_text().splitlines()) == 1 + 57  # days 0..56
+
+
+@pytest.mark.slow
+def test_a_stopped_deep_run_resumes_to_the_uninterrupted_policies(tmp_path, ppo_run):
+    class StopAfterFirstChunk(cli._StopRequest):
+        def requested(self):
+            return True
+
+    out = tmp_path / "run"
+    with pytest.raises(cli.runner.Interrupted, match="after 1/2 chunks"):
+        cli.train_from_config(config.compose([*SHORT, *TINY["ppo"]]), out, StopAfterFirstChunk())
+    assert (out / "checkpoint.npz").is_file() and not (out / "policy_params.npz").exists()
+    _train("ppo", out, "resume=true")
+    a, b = _policies(ppo_run), _policies(out)
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+
+
+@pytest.mark.slow
+def test_robustness_rolls_the_deep_policies_out_beside_the_baselines(ppo_run, capsys):
+    where = robustness.run(ppo_run, "all", {}, cages=8, seed=0, mpc_cages=0)
+    rows = json.loads((where / "robustness.json").read_text())["policies"]
+    assert list(rows) == ["ppo_seed0", "ppo_seed1", "inverse"]
+    assert all(np.isfinite(rows[k]["mape"]["p50"]) for k in rows)
+    for command, call in (("aquajax-advise", robustness.load_tables),):
+        with pytest.raises(ValueError, match=f"holds learner=ppo's networks; {command} reads a run's tables"):
+            call(ppo_run, command)
+    with pytest.raises(ValueError, match="unvisited=nearest is a table's rule"):
+        robustness.run(ppo_run, "all", {}, cages=8, seed=0, mpc_cages=0, unvisited="nearest")
+
+
+@pytest.mark.slow
+def test_a_deep_learner_trains_under_disturbance(tmp_path):
+    out = tmp_path / "run"
+    _train("ppo", out, "disturbance=all", "train.disturbance=true", "learner.cages=16", "learner.observe=[water]",
+           "learner.actions=grid")
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["settings"]["train_disturbance"]["seed"] == 0 and np.all(np.isfinite(m["mape"]["per_seed"]))
+    assert _policies(out)["policy.params.params.features.Dense_0.kernel"].shape[1] == 6  # 3 + the water's 3
+
+
+@pytest.mark.e2e
+def test_the_command_line_trains_stops_on_sigterm_and_resumes(tmp_path):
+    out = tmp_path / "run"
+    args = [*SHORT, *TINY["ppo"], "learner.chunks=100", "learner.rejax.total_timesteps=204800",
+            "output.progress=false", "output.figures=false", f"hydra.run.dir={out}"]
+    proc = commands.start("aquajax.cli", args, tmp_path)
+    t0 = time.time()
+    while not (out / "checkpoint.npz").is_file():
+        assert proc.poll() is None, proc.communicate()
+        assert time.time() - t0 < 240
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, stderr
+    lines = [line for line in stderr.strip().splitlines() if line]
+    assert len(lines) == 1 and "stopped by SIGTERM after" in lines[0] and "/100 chunks" in lines[0], stderr
+    assert "resume=true" in lines[0] and not (out / "policy_params.npz").exists()
+    resumed = commands.run("aquajax.cli", [*args, "resume=true"], tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "resuming from" in (out / "cli.log").read_text() and (out / "policy_params.npz").is_file()
+    assert "PPO (2 seeds)" in resumed.stdout and not (out / "checkpoint.npz").exists()
