@@ -13,8 +13,9 @@ pre-1.0 gymnax step (``obs, state, reward, done, info``: five values, one ``done
 ``env_params.max_steps_in_episode``; :class:`Fish` gives it both, on :func:`aquajax.env.step`'s
 dynamics and reward, with observations a network can read (:class:`Observation`: scaled to about
 [0, 1]) and either the learner's action grid (``Discrete``) or a continuous feeding level (and
-tank temperature) within the grid's bounds (``Box``; an action outside is clipped before the model
-sees it). With a bank of disturbed cages (:class:`FishParams`, ``bank``) every episode starts
+tank temperature) within the grid's bounds (``Box``: by default [-1, 1] per control, mapped onto
+the bounds, else the bounds themselves; an action outside is clipped before the model sees it).
+With a bank of disturbed cages (:class:`FishParams`, ``bank``) every episode starts
 on one of them, drawn at random, which is what training under disturbance is. ``aquajax-train
 learner=ppo|dqn|sac`` trains these agents on a run's setup (:mod:`aquajax.deeprun`). Install the
 extra with ``pip install -e '.[deeprl]'``.
@@ -78,12 +79,16 @@ class Fish(gymnax_env.FishGrowth):
     The observation is ``[w / w_top, t / horizon, w_ref / w_top]`` (``w_top`` the run's
     reference's largest weight, fixed at construction), with :class:`Observation`'s additions. Episodes end as the env's
     (:func:`aquajax.env.episode_over`) and auto-reset to stocking. With ``FishParams.bank``
-    the state is a :class:`Cage` and every episode grows on a cage of the bank, drawn at reset."""
+    the state is a :class:`Cage` and every episode grows on a cage of the bank, drawn at reset.
+    A continuous action is ``[f]`` (``[f, T]`` for tanks) in [-1, 1] per control, mapped onto the
+    grid's bounds (``unit_box``: a Gaussian policy's initial spread then fits every control's range),
+    or in the controls' own units."""
 
     def __init__(self, config: env.EnvConfig, params: env.EnvParams, observation: Observation | None = None,
-                 continuous: bool = False, bank: env.EnvParams | None = None):
+                 continuous: bool = False, bank: env.EnvParams | None = None, unit_box: bool = True):
         super().__init__(config, params)
         self.continuous = continuous
+        self.unit_box = unit_box
         self.observation = Observation() if observation is None else observation
         self._params = FishParams(env=params, bank=bank, max_steps_in_episode=config.horizon)
         self.w_top = float(jnp.max(params.w_ref))  # the weights' scale: the run's largest reference weight, g
@@ -116,14 +121,20 @@ class Fish(gymnax_env.FishGrowth):
 
     def controls(self, action: Array, state: env.EnvState, params: env.EnvParams) -> tuple[Array, Array]:
         """(feeding level, temperature degC) of ``action``: a grid index, or a continuous
-        ``[f]`` (``[f, T]`` for tanks) clipped to the grid's bounds."""
+        ``[f]`` (``[f, T]`` for tanks) mapped onto the grid's bounds and clipped to them."""
         if not self.continuous:
             return env.controls(action, state, params, self.config)
         action = jnp.atleast_1d(action)
-        f = jnp.clip(action[0], params.feed_levels[0], params.feed_levels[-1])
+        f = self._within(action[0], params.feed_levels[0], params.feed_levels[-1])
         if self.config.system == "tank":
-            return f, jnp.clip(action[1], params.temperatures[0], params.temperatures[-1])
+            return f, self._within(action[1], params.temperatures[0], params.temperatures[-1])
         return f, env.exogenous_temperature(state, params)
+
+    def _within(self, a: Array, low: Array, high: Array) -> Array:
+        """A continuous action's control in [low, high]: clipped, after mapping [-1, 1] onto it (unit box)."""
+        if self.unit_box:
+            return low + (jnp.clip(a, -1.0, 1.0) + 1.0) * 0.5 * (high - low)
+        return jnp.clip(a, low, high)
 
     def step_env(self, key: Array, state, action: Array, params: FishParams):
         fish, system = self.system(state, params)
@@ -162,12 +173,16 @@ class Fish(gymnax_env.FishGrowth):
         return super().is_truncated(*self.system(state, params))
 
     def action_space(self, params: FishParams | None = None):
-        """The grid's ``Discrete(n_actions)``, or a ``Box`` of the feeding level (and tank temperature)."""
+        """The grid's ``Discrete(n_actions)``, or a ``Box`` of the feeding level (and tank temperature):
+        [-1, 1] per control with ``unit_box``, else the grid's bounds."""
         if not self.continuous:
             return spaces.Discrete(self.config.n_actions)
         if params is None:
             raise ValueError("a continuous action space needs the params (its bounds)")
         p = params.env
+        if self.unit_box:
+            n = 2 if self.config.system == "tank" else 1
+            return spaces.Box(-jnp.ones(n, jnp.float32), jnp.ones(n, jnp.float32), (n,), jnp.float32)
         low, high = [p.feed_levels[0]], [p.feed_levels[-1]]
         if self.config.system == "tank":
             low, high = low + [p.temperatures[0]], high + [p.temperatures[-1]]

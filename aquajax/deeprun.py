@@ -12,7 +12,9 @@ checkpoint and a requested stop come between chunks, as for the tables. DQN's ex
 schedule is stretched to the chunk (``exploration_fraction``) so that it spans the whole run.
 
 The agent acts on a :class:`aquajax.deeprl.Fish` of the run's system: the action grid
-(``learner.actions=grid``) or a continuous feeding level and tank temperature (``continuous``);
+(``learner.actions=grid``) or a continuous feeding level and tank temperature (``continuous``: the
+agent acts in [-1, 1] per control, mapped onto the grid's bounds; ``continuous_bounds``: in the
+controls' own units, clipped to them);
 ``learner.observe`` adds the day's water and the weighed weight's relative error to
 ``[w, t, w_ref]``. With ``train.disturbance=true`` each seed draws ``learner.cages`` cages from
 the disturbance scenario (seed i from
@@ -78,15 +80,17 @@ def check(name: str, deep: dict) -> None:
     if name == "dqn" and "hidden_layer_sizes" in (deep["rejax"].get("agent_kwargs") or {}):
         raise ValueError("learner.rejax.agent_kwargs.hidden_layer_sizes: rejax's DQN fixes its network at (64, 64); "
                          "allowed agent_kwargs: activation")
-    if name in deeprl.DISCRETE_ONLY and deep["actions"] == "continuous":
-        raise ValueError(f"learner.actions=continuous: learner={name} needs the action grid; allowed: grid")
+    if name in deeprl.DISCRETE_ONLY and deep["actions"] != "grid":
+        raise ValueError(f"learner.actions={deep['actions']}: learner={name} needs the action grid; allowed: grid")
 
 
 def fish_of(setup: config.Setup):
     """The setup's :class:`aquajax.deeprl.Fish` (nominal: no bank of cages)."""
     deeprl = _deeprl()
     seen = deeprl.Observation(water="water" in setup.deep["observe"], error="error" in setup.deep["observe"])
-    return deeprl.Fish(setup.static.env, setup.params.env, seen, continuous=setup.deep["actions"] == "continuous")
+    actions = setup.deep["actions"]
+    return deeprl.Fish(setup.static.env, setup.params.env, seen, continuous=actions != "grid",
+                       unit_box=actions == "continuous")
 
 
 def agent_of(setup: config.Setup, fish=None):

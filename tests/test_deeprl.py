@@ -1,6 +1,6 @@
-"""Deep RL through rejax: the adapter steps as aquajax.env does, clips continuous actions to the
-grid's bounds, observes the water and the weight's error, grows every episode of a bank on one of
-its cages; tests/test_deeprun.py trains the agents."""
+"""Deep RL through rejax: the adapter steps as aquajax.env does, maps continuous actions onto the
+grid's bounds and clips them, observes the water and the weight's error, grows every episode of a
+bank on one of its cages; tests/test_deeprun.py trains the agents."""
 
 import sys
 
@@ -38,19 +38,27 @@ def test_the_adapter_steps_as_the_env_does():
     assert fish.observation_space(fish.default_params).shape == (3,)
 
 
-def test_a_continuous_action_outside_the_bounds_is_clipped_before_the_model():
-    setup, fish = _fish(["system=tank"], continuous=True)
+@pytest.mark.parametrize("unit_box", [True, False])
+def test_a_continuous_action_outside_the_bounds_is_clipped_before_the_model(unit_box):
+    setup, fish = _fish(["system=tank"], continuous=True, unit_box=unit_box)
     p = setup.params.env
+    f, T = (p.feed_levels[0], p.feed_levels[-1]), (p.temperatures[0], p.temperatures[-1])
+    middle = [(f[0] + f[1]) / 2, (T[0] + T[1]) / 2]
+    asked_applied = [([5.0, 50.0], [f[1], T[1]]), ([-7.0, -5.0], [f[0], T[0]])]
+    if unit_box:  # [-1, 1] per control, mapped onto the bounds
+        asked_applied += [([0.0, 0.0], middle), ([-1.0, 1.0], [f[0], T[1]])]
+    else:  # the controls' own units
+        asked_applied += [(middle, middle)]
     _, state = fish.reset(None, fish.default_params)
-    for asked, applied in (([5.0, 50.0], [p.feed_levels[-1], p.temperatures[-1]]),
-                           ([-1.0, 0.0], [p.feed_levels[0], p.temperatures[0]])):
+    for asked, applied in asked_applied:
         _, moved, reward, _, info = fish.step(None, state, jnp.asarray(asked), fish.default_params)
         _, expected, r, _, _ = env.apply_controls(state, applied[0], applied[1], p, setup.static.env)
         assert float(info["f"]) == pytest.approx(float(applied[0]))
         assert float(info["T"]) == pytest.approx(float(applied[1]))
         assert float(moved.w) == pytest.approx(float(expected.w)) and float(reward) == pytest.approx(float(r))
     space = fish.action_space(fish.default_params)
-    np.testing.assert_allclose(space.low, [p.feed_levels[0], p.temperatures[0]])
+    np.testing.assert_allclose(space.low, [-1.0, -1.0] if unit_box else [f[0], T[0]])
+    np.testing.assert_allclose(space.high, [1.0, 1.0] if unit_box else [f[1], T[1]])
 
 
 def test_the_water_and_the_error_join_the_observation():

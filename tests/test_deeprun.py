@@ -28,7 +28,7 @@ TINY = {"ppo": ["learner=ppo", "learner.rejax.total_timesteps=2048", "learner.re
     (["+grid={learner.trace_decay: [0.1, 0.2]}"], r"grid=.* needs a tabular learner"),
     (["agent.q_init_from=dp"], r"agent.q_init_from=dp warm-starts a table"),
     (["learner.observe=[water,salt]"], r"learner.observe=\['water', 'salt'\]: each entry once, from"),
-    (["learner.actions=both"], r"learner.actions='both' is unknown; allowed: \['grid', 'continuous'\]"),
+    (["learner.actions=both"], r"learner.actions='both' is unknown; allowed: \['grid', 'continuous', 'continuous_b"),
     (["learner.trace_decay=0.5"], r"learner.trace_decay=0.5 is not a setting of learner=ppo"),
 ])
 def test_bad_deep_settings_are_one_line_errors_before_anything_compiles(overrides, message):

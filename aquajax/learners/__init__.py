@@ -31,7 +31,9 @@ from aquajax.learners.base import AgentParams, Learner, Shape, Transition, Writt
 NAMES = tuple(sorted(m.name for m in pkgutil.iter_modules(__path__) if m.name != "base"))
 DEEP = ("dqn", "ppo", "sac")  # rejax's agents (aquajax.deeprl), conf/learner/<name>.yaml
 DEEP_SETTINGS = ("rejax", "actions", "observe", "chunks", "cages")  # the learner.* keys a deep learner reads
-DEEP_ACTIONS = ("grid", "continuous")  # learner.actions: the table's action grid, or a continuous f (and T)
+# learner.actions: the table's action grid; a continuous f (and T), the agent acting in [-1, 1] per control mapped
+# onto the grid's bounds, or in the controls' own units clipped to those bounds (continuous_bounds)
+DEEP_ACTIONS = ("grid", "continuous", "continuous_bounds")
 OBSERVATIONS = ("water", "error")  # learner.observe: the day's water; the weighed weight's relative error
 
 

@@ -3,7 +3,7 @@
 # probable grid action) with the metrics and baselines of a table. agent.* and train.* but train.seeds,
 # train.disturbance and train.disturbance_seed are the tabular trainer's, not read here.
 name: ppo
-actions: continuous        # continuous: a feeding level (and tank temperature) within the grid's bounds; grid: the table's actions
+actions: continuous        # continuous: a feeding level (and tank temperature), acted in [-1, 1] and mapped onto the grid's bounds; continuous_bounds: acted in the bounds' own units; grid: the table's actions
 observe: [error]           # added to [w / w_top, t / horizon, w_ref / w_top]: water (the day's T, DO, UIA as the model weighs them), error ((w - w_ref) / w_ref; cages 2.39 +- 0.46 % against 3.55 +- 1.07 % without)
 chunks: 10                 # training chunks: progress and a checkpoint after each
 cages: 1024                # train.disturbance=true: disturbed cages each seed draws; every episode starts on one at random

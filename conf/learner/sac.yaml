@@ -2,7 +2,7 @@
 # temperature); judged by its squashed Gaussian's mean. agent.* and train.* but train.seeds, train.disturbance
 # and train.disturbance_seed are the tabular trainer's, not read here.
 name: sac
-actions: continuous        # continuous (rejax's SAC also takes the grid)
+actions: continuous        # continuous or continuous_bounds (see conf/learner/ppo.yaml; rejax's SAC also takes the grid)
 observe: []                # added to [w / w_top, t / horizon, w_ref / w_top]: water, error (see conf/learner/ppo.yaml)
 chunks: 10                 # training chunks: progress and a checkpoint after each
 cages: 1024                # train.disturbance=true: disturbed cages each seed draws; every episode starts on one at random
