@@ -82,6 +82,7 @@ def names() -> dict[str, tuple[str, ...]]:
             "growth_param": growth.GrowthParams._fields, "episode_end": train.EPISODE_ENDS,
             "stop_on": train.STOP_ON, "baseline": suite.NAMES,
             "learner": tuple(learners.NAMES) + learners.DEEP, "deep_actions": learners.DEEP_ACTIONS,
+            "learning_rate_decay": learners.LEARNING_RATE_DECAYS,
             "observation": learners.OBSERVATIONS, "traces": q_lambda.TRACES, "unvisited": policy.RULES,
             "warm_start": suite.WARM_STARTS}
 

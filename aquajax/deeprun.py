@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -38,7 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from aquajax import checkpoint as ckpt
-from aquajax import config, metrics, pipeline, runner
+from aquajax import config, learners, metrics, pipeline, runner
 
 log = logging.getLogger("aquajax")
 POLICY_FILE = "policy_params.npz"  # the run directory's deep policies: every seed's acting parameters
@@ -80,6 +81,9 @@ def check(name: str, deep: dict) -> None:
     if name == "dqn" and "hidden_layer_sizes" in (deep["rejax"].get("agent_kwargs") or {}):
         raise ValueError("learner.rejax.agent_kwargs.hidden_layer_sizes: rejax's DQN fixes its network at (64, 64); "
                          "allowed agent_kwargs: activation")
+    if name != "ppo" and deep["learning_rate_decay"] != "none":
+        raise ValueError(f"learner.learning_rate_decay={deep['learning_rate_decay']}: learner={name} allows none "
+                         "(linear: learner=ppo)")
     if name in deeprl.DISCRETE_ONLY and deep["actions"] != "grid":
         raise ValueError(f"learner.actions={deep['actions']}: learner={name} needs the action grid; allowed: grid")
 
@@ -87,16 +91,31 @@ def check(name: str, deep: dict) -> None:
 def fish_of(setup: config.Setup):
     """The setup's :class:`aquajax.deeprl.Fish` (nominal: no bank of cages)."""
     deeprl = _deeprl()
-    seen = deeprl.Observation(water="water" in setup.deep["observe"], error="error" in setup.deep["observe"])
+    seen = deeprl.Observation(**{name: name in setup.deep["observe"] for name in learners.OBSERVATIONS})
     actions = setup.deep["actions"]
     return deeprl.Fish(setup.static.env, setup.params.env, seen, continuous=actions != "grid",
                        unit_box=actions == "continuous")
 
 
 def agent_of(setup: config.Setup, fish=None):
-    """rejax's agent of the setup (``learner.rejax``) on ``fish`` (default :func:`fish_of`)."""
+    """rejax's agent of the setup (``learner.rejax``) on ``fish`` (default :func:`fish_of`), its
+    learning rate a schedule where ``learner.learning_rate_decay`` asks for one."""
     fish = fish_of(setup) if fish is None else fish
-    return _deeprl().agent(setup.learner, fish, dict(setup.deep["rejax"], skip_initial_evaluation=True))
+    algo = _deeprl().agent(setup.learner, fish, dict(setup.deep["rejax"], skip_initial_evaluation=True))
+    if setup.deep["learning_rate_decay"] == "linear":
+        import optax
+
+        steps = gradient_steps(algo, setup.deep["rejax"]["total_timesteps"], setup.deep["chunks"])
+        algo = algo.replace(learning_rate=optax.linear_schedule(algo.learning_rate, 0.0, steps))
+    return algo
+
+
+def gradient_steps(ppo, total: int, chunks: int) -> int:
+    """The optimiser steps of each of PPO's networks over a run of ``total`` env steps per seed in
+    ``chunks`` chunks: rollouts of ``num_envs x num_steps`` env steps per chunk, rounded up, each
+    ``num_epochs`` passes of ``num_minibatches`` minibatches."""
+    rollouts = math.ceil(-(-total // chunks) / (ppo.num_envs * ppo.num_steps))  # a chunk's, as _chunk_agent's
+    return chunks * rollouts * ppo.num_epochs * ppo.num_minibatches
 
 
 def banks(setup: config.Setup):

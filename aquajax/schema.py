@@ -171,6 +171,7 @@ class LearnerConfig:
     rejax: dict[str, Any] | None = setting(None, check=_rejax_settings)  # rejax's keywords, e.g. total_timesteps
     actions: str | None = setting(None, names="deep_actions")  # grid (the table's actions) or continuous
     observe: list[str] | None = setting(None, check=_observations)  # additions to [w, t, w_ref]: water, error
+    learning_rate_decay: str | None = setting(None, names="learning_rate_decay")  # none, or linear to 0 (PPO)
     chunks: int | None = setting(None, at_least(1, " (training chunks: progress and checkpoint after each)"))
     cages: int | None = setting(None, at_least(1, " (disturbed cages per seed, train.disturbance=true)"))
 

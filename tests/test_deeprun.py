@@ -6,11 +6,12 @@ import signal
 import time
 
 import commands
+import jax
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from aquajax import cli, config, robustness
+from aquajax import cli, config, deeprun, robustness
 
 SHORT = ["reference.last_day=57", "discretise.w_max=80", "train.seeds=2", "baselines=[inverse]", "learner.chunks=2"]
 TINY = {"ppo": ["learner=ppo", "learner.rejax.total_timesteps=2048", "learner.rejax.num_envs=8",
@@ -30,12 +31,37 @@ TINY = {"ppo": ["learner=ppo", "learner.rejax.total_timesteps=2048", "learner.re
     (["learner.observe=[water,salt]"], r"learner.observe=\['water', 'salt'\]: each entry once, from"),
     (["learner.actions=both"], r"learner.actions='both' is unknown; allowed: \['grid', 'continuous', 'continuous_b"),
     (["learner.trace_decay=0.5"], r"learner.trace_decay=0.5 is not a setting of learner=ppo"),
+    (["learner=dqn", "learner.learning_rate_decay=linear"], r"learning_rate_decay=linear: learner=dqn allows none"),
+    (["learner.learning_rate_decay=cosine"], r"learning_rate_decay='cosine' is unknown; allowed: \['none', 'linear'\]"),
 ])
 def test_bad_deep_settings_are_one_line_errors_before_anything_compiles(overrides, message):
     learner = [o for o in overrides if o.startswith("learner=")] or ["learner=ppo"]
     rest = [o for o in overrides if not o.startswith("learner=")]
     with pytest.raises(ValueError, match=message):
         config.resolve(config.compose(["reference.last_day=57", *learner, *rest]))
+
+
+def test_ppo_s_learning_rate_falls_linearly_to_zero_over_the_run_s_gradient_steps():
+    def agent(decay):
+        overrides = ["reference.last_day=57", *TINY["ppo"], "learner.chunks=3", f"learner.learning_rate_decay={decay}"]
+        return deeprun.agent_of(config.resolve(config.compose(overrides)))
+
+    ppo = agent("linear")
+    steps = deeprun.gradient_steps(ppo, 2048, 3)
+    assert steps == 3 * 3 * 2 * 4  # chunks x rollouts of 8 x 32 steps to cover a chunk's 683 x epochs x minibatches
+    for count, rate in ((0, 3e-4), (steps // 2, 1.5e-4), (steps, 0.0), (steps + 10, 0.0)):
+        assert float(ppo.learning_rate(count)) == pytest.approx(rate, rel=1e-6, abs=1e-12)
+    assert agent("none").learning_rate == pytest.approx(3e-4)
+
+
+@pytest.mark.slow  # a tiny PPO compiled once: make test-all
+def test_ppo_s_optimiser_takes_the_gradient_steps_its_schedule_spans():
+    setup = config.resolve(config.compose([*SHORT, *TINY["ppo"], "learner.chunks=3"]))
+    ppo = deeprun.agent_of(setup)
+    states, _, _ = deeprun.fit(setup, ppo, progress=False)
+    counts = [np.asarray(leaf) for leaf in jax.tree_util.tree_leaves(states.actor_ts.opt_state)
+              if np.asarray(leaf).dtype == np.int32]
+    assert counts and all(np.all(c == deeprun.gradient_steps(ppo, 2048, 3)) for c in counts)
 
 
 def _train(name, outdir, *extra):

@@ -30,11 +30,16 @@ from aquajax.learners.base import AgentParams, Learner, Shape, Transition, Writt
 
 NAMES = tuple(sorted(m.name for m in pkgutil.iter_modules(__path__) if m.name != "base"))
 DEEP = ("dqn", "ppo", "sac")  # rejax's agents (aquajax.deeprl), conf/learner/<name>.yaml
-DEEP_SETTINGS = ("rejax", "actions", "observe", "chunks", "cages")  # the learner.* keys a deep learner reads
+# the learner.* keys a deep learner reads
+DEEP_SETTINGS = ("rejax", "actions", "observe", "learning_rate_decay", "chunks", "cages")
 # learner.actions: the table's action grid; a continuous f (and T), the agent acting in [-1, 1] per control mapped
 # onto the grid's bounds, or in the controls' own units clipped to those bounds (continuous_bounds)
 DEEP_ACTIONS = ("grid", "continuous", "continuous_bounds")
-OBSERVATIONS = ("water", "error")  # learner.observe: the day's water; the weighed weight's relative error
+# learner.observe: the day's water; the weighed weight's relative error; the reference's growth over the next day
+OBSERVATIONS = ("water", "error", "ahead")
+# learner.learning_rate_decay: learner.rejax.learning_rate throughout, or falling linearly to 0 over the run's
+# gradient steps (PPO's, whose count the run knows in advance)
+LEARNING_RATE_DECAYS = ("none", "linear")
 
 
 def _module(name: str):
@@ -63,6 +68,6 @@ def make(name: str, shape: Shape, options: Mapping[str, Any] | Iterable[tuple[st
     return module.make(shape, **options)
 
 
-__all__ = ["DEEP", "DEEP_ACTIONS", "DEEP_SETTINGS", "NAMES", "OBSERVATIONS", "AgentParams",
+__all__ = ["DEEP", "DEEP_ACTIONS", "DEEP_SETTINGS", "LEARNING_RATE_DECAYS", "NAMES", "OBSERVATIONS", "AgentParams",
            "Learner", "Shape", "Transition", "Written", "check_params", "make",
            "settings"]

@@ -5,6 +5,7 @@
 name: dqn
 actions: grid              # DQN needs the action grid
 observe: []                # added to [w / w_top, t / horizon, w_ref / w_top]: water, error (see conf/learner/ppo.yaml)
+learning_rate_decay: none # none: learner.rejax.learning_rate throughout (linear: PPO only)
 chunks: 10                 # training chunks: progress and a checkpoint after each
 cages: 1024                # train.disturbance=true: disturbed cages each seed draws; every episode starts on one at random
 rejax:                     # rejax's DQN keywords; rejax's defaults for those left out

@@ -4,6 +4,7 @@
 name: sac
 actions: continuous        # continuous or continuous_bounds (see conf/learner/ppo.yaml; rejax's SAC also takes the grid)
 observe: []                # added to [w / w_top, t / horizon, w_ref / w_top]: water, error (see conf/learner/ppo.yaml)
+learning_rate_decay: none # none: learner.rejax.learning_rate throughout (linear: PPO only)
 chunks: 10                 # training chunks: progress and a checkpoint after each
 cages: 1024                # train.disturbance=true: disturbed cages each seed draws; every episode starts on one at random
 rejax:                     # rejax's SAC keywords; rejax's defaults for those left out
