@@ -41,7 +41,6 @@ except ImportError as error:  # pragma: no cover - exercised only without the ex
 Array = jax.Array
 AGENTS = ("ppo", "dqn", "sac")
 DISCRETE_ONLY = ("dqn",)  # agents of the action grid only
-AHEAD_SCALE = 10.0  # Observation.ahead's factor: the reference's daily growth, at most about 0.1, to about [0, 1]
 
 
 class Observation(NamedTuple):
@@ -49,11 +48,10 @@ class Observation(NamedTuple):
 
     water: bool = False  # add the day's water, as the model weighs it: (T - Topt) / (Tmax - Tmin), sigma(DO), v(UIA)
     error: bool = False  # add the weighed weight's relative error (w - w_ref) / w_ref (the fish are weighed daily)
-    ahead: bool = False  # add the reference's growth over the next day, AHEAD_SCALE x (w_ref[t+1] / w_ref[t] - 1)
 
     @property
     def size(self) -> int:
-        return 3 + 3 * self.water + self.error + self.ahead
+        return 3 + 3 * self.water + self.error
 
 
 @struct.dataclass
@@ -114,9 +112,6 @@ class Fish(gymnax_env.FishGrowth):
         parts = [state.w / top, state.t / self.config.horizon, params.w_ref[t] / top]
         if self.observation.error:
             parts.append(state.w / params.w_ref[t] - 1.0)
-        if self.observation.ahead:
-            after = jnp.minimum(t + 1, params.w_ref.shape[-1] - 1)
-            parts.append(AHEAD_SCALE * (params.w_ref[after] / params.w_ref[t] - 1.0))
         if self.observation.water:
             g = params.growth
             T = env.exogenous_temperature(state, params)

@@ -1,6 +1,6 @@
 """Deep RL through rejax: the adapter steps as aquajax.env does, maps continuous actions onto the
-grid's bounds and clips them, observes the water, the weight's error and the growth ahead, grows
-every episode of a bank on one of its cages; tests/test_deeprun.py trains the agents."""
+grid's bounds and clips them, observes the water and the weight's error, grows every
+episode of a bank on one of its cages; tests/test_deeprun.py trains the agents."""
 
 import sys
 
@@ -61,20 +61,15 @@ def test_a_continuous_action_outside_the_bounds_is_clipped_before_the_model(unit
     np.testing.assert_allclose(space.high, [1.0, 1.0] if unit_box else [f[1], T[1]])
 
 
-def test_the_water_the_error_and_the_growth_ahead_join_the_observation():
-    setup, fish = _fish(observation=deeprl.Observation(water=True, error=True, ahead=True))
+def test_the_water_and_the_error_join_the_observation():
+    setup, fish = _fish(observation=deeprl.Observation(water=True, error=True))
     p = setup.params.env
     obs, state = fish.reset(None, fish.default_params)
-    assert obs.shape == (8,) and fish.observation_space(fish.default_params).shape == (8,)
-    assert 0.0 <= float(obs[6]) <= 1.0 and 0.0 <= float(obs[7]) <= 1.0  # sigma(DO), v(UIA)
+    assert obs.shape == (7,) and fish.observation_space(fish.default_params).shape == (7,)
+    assert 0.0 <= float(obs[5]) <= 1.0 and 0.0 <= float(obs[6]) <= 1.0  # sigma(DO), v(UIA)
     for w in (5.0, 9.0):
         seen = fish.observe_state(state._replace(w=jnp.float32(w)), p)
         assert float(seen[3]) == pytest.approx(w / float(p.w_ref[0]) - 1.0, rel=1e-6)  # the weight's error
-    last = p.w_ref.shape[-1] - 1
-    for t, ahead in ((0, float(p.w_ref[1] / p.w_ref[0]) - 1.0), (last, 0.0)):  # nothing ahead after the last day
-        seen = fish.observe_state(state._replace(t=jnp.int32(t)), p)
-        assert float(seen[4]) == pytest.approx(deeprl.AHEAD_SCALE * ahead, rel=1e-5, abs=1e-7)
-    assert 0.5 < float(obs[4]) < 1.5  # the first day's growth ahead, scaled to about [0, 1]
 
 
 def test_every_episode_of_a_bank_grows_on_one_of_its_cages():

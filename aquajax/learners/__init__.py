@@ -35,8 +35,7 @@ DEEP_SETTINGS = ("rejax", "actions", "observe", "learning_rate_decay", "chunks",
 # learner.actions: the table's action grid; a continuous f (and T), the agent acting in [-1, 1] per control mapped
 # onto the grid's bounds, or in the controls' own units clipped to those bounds (continuous_bounds)
 DEEP_ACTIONS = ("grid", "continuous", "continuous_bounds")
-# learner.observe: the day's water; the weighed weight's relative error; the reference's growth over the next day
-OBSERVATIONS = ("water", "error", "ahead")
+OBSERVATIONS = ("water", "error")  # learner.observe: the day's water; the weighed weight's relative error
 # learner.learning_rate_decay: learner.rejax.learning_rate throughout, or falling linearly to 0 over the run's
 # gradient steps (PPO's, whose count the run knows in advance)
 LEARNING_RATE_DECAYS = ("none", "linear")
