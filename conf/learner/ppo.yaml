@@ -4,8 +4,8 @@
 # train.disturbance and train.disturbance_seed are the tabular trainer's, not read here.
 name: ppo
 actions: continuous        # continuous: a feeding level (and tank temperature), acted in [-1, 1] and mapped onto the grid's bounds; continuous_bounds: acted in the bounds' own units; grid: the table's actions
-observe: [error]           # added to [w / w_top, t / horizon, w_ref / w_top]: water (the day's T, DO, UIA as the model weighs them), error ((w - w_ref) / w_ref; cages 2.39 +- 0.46 % against 3.55 +- 1.07 % without)
-learning_rate_decay: linear # linear: learner.rejax.learning_rate falls linearly to 0 over the run's gradient steps (cages 1.66 +- 0.39 % against 1.97 +- 0.40 % with none); none: constant
+observe: [error]           # added to [w / w_top, t / horizon, w_ref / w_top]: water (the day's T, DO, UIA as the model weighs them), error ((w - w_ref) / w_ref; without it some seeds starve in the [-1, 1] box: docs/baselines.md)
+learning_rate_decay: linear # linear: learner.rejax.learning_rate falls linearly to 0 over the run's gradient steps (cages 1.59 +- 0.36 % against 1.97 +- 0.40 % with none); none: constant
 chunks: 10                 # training chunks: progress and a checkpoint after each
 cages: 1024                # train.disturbance=true: disturbed cages each seed draws; every episode starts on one at random
 rejax:                     # rejax's PPO keywords; rejax's defaults for those left out
