@@ -169,7 +169,7 @@ class LearnerConfig:
     planning_steps: int | None = setting(None, at_least(0, " (planning updates per env step)"))  # dyna_q
     # The deep learners' (learner=ppo|dqn|sac, aquajax.deeprun):
     rejax: dict[str, Any] | None = setting(None, check=_rejax_settings)  # rejax's keywords, e.g. total_timesteps
-    actions: str | None = setting(None, names="deep_actions")  # grid (the table's actions) or continuous
+    actions: str | None = setting(None, names="deep_actions")  # grid (the table's), continuous, continuous_bounds
     observe: list[str] | None = setting(None, check=_observations)  # additions to [w, t, w_ref]: water, error
     learning_rate_decay: str | None = setting(None, names="learning_rate_decay")  # none, or linear to 0 (PPO)
     chunks: int | None = setting(None, at_least(1, " (training chunks: progress and checkpoint after each)"))
