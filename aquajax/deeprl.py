@@ -209,10 +209,15 @@ def agent(name: str, fish: Fish, settings: dict[str, Any]):
     return _rejax().get_algo(name).create(env=fish, env_params=fish.default_params, **settings)
 
 
+def _is_dqn(algo) -> bool:
+    """Whether ``algo`` is rejax's DQN, which acts by its Q network (the others by an actor)."""
+    return isinstance(algo, _rejax().DQN)
+
+
 def policy_of(algo, ts) -> dict:
     """What acting needs of a train state ``ts``: the acting network's parameters (DQN's Q
     network, else the actor) and the observation normaliser's statistics where the agent has one."""
-    params = ts.q_ts.params if type(algo).__name__ == "DQN" else ts.actor_ts.params
+    params = ts.q_ts.params if _is_dqn(algo) else ts.actor_ts.params
     out = {"params": params}
     if getattr(algo, "normalize_observations", False):
         out["obs_rms"] = ts.obs_rms_state
@@ -237,7 +242,7 @@ def deterministic_act(algo, policy: dict):
     def act(obs):
         if "obs_rms" in policy:
             obs = algo.normalize_obs(policy["obs_rms"], obs)
-        if type(algo).__name__ == "DQN":
+        if _is_dqn(algo):
             return jnp.argmax(algo.agent.apply(policy["params"], obs[None]), axis=-1)[0]
         return algo.actor.apply(policy["params"], obs[None], method=mode)[0]
 

@@ -114,7 +114,7 @@ def gradient_steps(ppo, total: int, chunks: int) -> int:
     """The optimiser steps of each of PPO's networks over a run of ``total`` env steps per seed in
     ``chunks`` chunks: rollouts of ``num_envs x num_steps`` env steps per chunk, rounded up, each
     ``num_epochs`` passes of ``num_minibatches`` minibatches."""
-    rollouts = math.ceil(-(-total // chunks) / (ppo.num_envs * ppo.num_steps))  # a chunk's, as _chunk_agent's
+    rollouts = math.ceil(chunk_steps(total, chunks) / (ppo.num_envs * ppo.num_steps))
     return chunks * rollouts * ppo.num_epochs * ppo.num_minibatches
 
 
@@ -127,10 +127,15 @@ def banks(setup: config.Setup):
     return config.training_systems(setup, nominal, 1, cages=setup.deep["cages"])
 
 
+def chunk_steps(total: int, chunks: int) -> int:
+    """The env steps per seed of one training chunk: ``ceil(total / chunks)``."""
+    return -(-total // chunks)
+
+
 def _chunk_agent(algo, total: int, chunks: int, fish):
-    """The agent that trains one chunk of ``ceil(total / chunks)`` steps from a given train state;
+    """The agent that trains one chunk of :func:`chunk_steps` steps from a given train state;
     its evaluation is the deterministic policy's MAPE on the nominal system."""
-    steps = -(-total // chunks)
+    steps = chunk_steps(total, chunks)
     deeprl = _deeprl()
 
     def mape(agent, ts, rng):
