@@ -1,38 +1,27 @@
-"""aquajax: batched tabular Q-learning for fish growth trajectory tracking (JAX).
+"""aquajax: learning feeding and temperature policies that make fish follow a growth curve (JAX).
 
-Modules, in the one direction data flows: ``growth`` (ODE), ``reference``
-(desired trajectories), ``forcing`` (water conditions), ``env`` (cage and tank
-systems: one transition and the episode end), ``discretise`` (state grid),
-``rewards``, ``qlearning`` (one-transition maths), ``kernels`` (XLA:CPU tuning),
-``table`` (the batch's table layout), ``learners`` (plug-in tabular learners),
-``train`` (the batched trainer), ``runner`` (where runs train: devices, pinned
-processes; ``checkpoint`` the saved state), ``evaluate`` and
-``metrics``, ``baselines`` (optimal control, MPC, dynamic programming, farm
-tables), ``config`` (Hydra settings), ``pipeline`` (train + evaluate a setup),
-``io``, ``provenance``, ``plots``, ``report``, ``cli``, ``bench``; ``loop`` is
-the plain-Python oracle of the trainer; ``gymnax_env`` (optional extra) the
-environments for gymnax agents.
+The subpackages are the layers, bottom to top (``tests/test_architecture.py`` holds the order):
+``sim`` (growth model, water, reference, rewards, the cage/tank env, disturbed systems),
+``tabular`` (state grid, TD maths, table layout, what a table deploys), ``evaluation``
+(rollouts, metrics), ``learners`` (plug-in tabular learners; ``deep``: gymnax and rejax),
+``baselines`` (the yardsticks), ``training`` (the batched trainer and the runner's loop),
+``config`` (schema and Hydra composition), ``experiment`` (a setup trained and judged),
+``farm`` (records, calibration, advice, online learning, simulated farms), ``outputs`` (run
+directories, figures, reports) and ``commands`` (the console scripts). The names below are
+re-exported for convenience.
 """
 
-from aquajax import (
-    baselines,
-    discretise,
-    env,
-    evaluate,
-    forcing,
-    growth,
-    learners,
-    metrics,
-    qlearning,
-    reference,
-    rewards,
-    runner,
-    train,
-)
-from aquajax.env import EnvConfig, EnvParams
-from aquajax.growth import GrowthParams, preset
-from aquajax.runner import fit
-from aquajax.train import AgentParams, TrainParams, TrainStatic, make_train
+import importlib.metadata
+
+from aquajax import baselines, learners
+from aquajax.evaluation import evaluate, metrics
+from aquajax.sim import env, forcing, growth, reference, rewards
+from aquajax.sim.env import EnvConfig, EnvParams
+from aquajax.sim.growth import GrowthParams, preset
+from aquajax.tabular import discretise, qlearning
+from aquajax.training import runner, train
+from aquajax.training.runner import fit
+from aquajax.training.train import AgentParams, TrainParams, TrainStatic, make_train
 
 __all__ = [
     "AgentParams",
@@ -58,4 +47,4 @@ __all__ = [
     "runner",
     "train",
 ]
-__version__ = "0.1.0"
+__version__ = importlib.metadata.version("aquajax")  # pyproject.toml's

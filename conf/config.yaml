@@ -1,6 +1,6 @@
 # aquajax default configuration: the paper's cage experiment (section 5, Tables 1-3).
 # Every choice the paper leaves open is a named value here; see docs/configuration.md, "Where each choice lives".
-# The schema (aquajax/schema.py, stored in Hydra's ConfigStore as base_config) types every key below
+# The schema (aquajax/config/schema.py, stored in Hydra's ConfigStore as base_config) types every key below
 # and says what it allows: a key it lacks, or a value of the wrong type, fails when the config is composed.
 defaults:
   - base_config            # the schema, first: everything below is composed onto its typed fields
@@ -62,7 +62,7 @@ grid: {}
 
 evaluate:
   harvest_at_last_bins: false  # greedy evaluation: hold the weight (no more feed) once the fish reaches the last time and weight bin, the authors' terminal rule
-  unvisited: argmax  # what a table deploys where training never went: argmax (the paper's greedy policy, initial values included) or nearest (tried actions only; an unvisited state takes the nearest visited weight bin's action); aquajax/policy.py, measured in docs/robustness.md
+  unvisited: argmax  # what a table deploys where training never went: argmax (the paper's greedy policy, initial values included), nearest (tried actions only; an unvisited state takes the nearest visited weight bin's action) or model (tried actions only; an unvisited state takes the one-step model inverse's action); aquajax/tabular/policy.py, measured in docs/robustness.md
 
 # Baselines evaluated after training on the same reference, system, forcing and reward (docs/baselines.md); [] for none, e.g. baselines=[oracle,dp]. Each writes its row of baselines.json.
 #   oracle     open-loop optimal schedule (L-BFGS through the growth model): the upper bound
@@ -102,6 +102,8 @@ output:
   progress: true           # progress between chunks: a bar on a terminal, log lines otherwise
 
 hydra:
+  job:
+    name: cli                # the run's log file: cli.log
   job_logging:               # everything a run says: plain lines on the console, timestamped in cli.log
     formatters:
       console:
@@ -116,9 +118,11 @@ hydra:
   help:
     app_name: aquajax-train
     header: |
-      aquajax-train: batched tabular Q-learning of feeding (cages) and feeding + temperature (tanks)
-      policies that make Nile tilapia follow a growth curve (Chahid et al. 2021), then the baselines
-      that judge them (optimal control, MPC, dynamic programming, a farm feeding table).
+      aquajax-train: learns feeding (cages) and feeding + temperature (tanks) policies that make Nile
+      tilapia follow a growth curve (Chahid et al. 2021): batched tabular learners (Q-learning,
+      Q(lambda), double Q, expected SARSA, Dyna-Q) or rejax's deep agents (PPO, DQN, SAC), each judged
+      beside the yardsticks (the oracle's optimal control, MPC, the table and fine-grid DPs, table
+      search, the farm feeding table, a constant ration, the weighing-driven chart, the model inverse).
     footer: |
       Examples:
         aquajax-train                                        # default cage run, 10 seeds, with baselines

@@ -22,7 +22,7 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from aquajax import growth, reference
+from aquajax.sim import growth, reference
 
 thailand, paper = growth.preset("thailand"), growth.preset("paper")
 ref = reference.thailand()

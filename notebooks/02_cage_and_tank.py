@@ -27,7 +27,9 @@ import os
 
 import matplotlib.pyplot as plt
 
-from aquajax import config, io, pipeline, plots
+from aquajax import config
+from aquajax.experiment import pipeline
+from aquajax.reporting import io, plots
 
 episodes = os.environ.get("AQUAJAX_NB_EPISODES")
 seeds = int(os.environ.get("AQUAJAX_NB_SEEDS", "10"))

@@ -30,7 +30,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from aquajax import report
+from aquajax.reporting import report
 
 mdp = os.environ.get("AQUAJAX_NB_MDP", "tracking")
 episodes = os.environ.get("AQUAJAX_NB_EPISODES")
@@ -44,7 +44,7 @@ if episodes or not all((root / t / mdp / "latest").is_dir() for t in tables):
         out = root / table / mdp / "latest"
         where = "hydra.sweep.dir" if table == "paper_table4" else "hydra.run.dir"
         subprocess.run(
-            [sys.executable, "-m", "aquajax.cli", f"+experiment={table}", f"mdp={mdp}",
+            [sys.executable, "-m", "aquajax.commands.train", f"+experiment={table}", f"mdp={mdp}",
              f"train.episodes={episodes or 30000}", f"train.seeds={seeds}", "output.figures=false",
              "output.progress=false", "baselines=[]", f"{where}={out}"],
             check=True, capture_output=True,

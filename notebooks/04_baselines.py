@@ -29,8 +29,9 @@ import os
 import matplotlib.pyplot as plt
 import numpy as np
 
-from aquajax import cli, config, pipeline
+from aquajax import config, learners
 from aquajax.baselines import suite
+from aquajax.experiment import pipeline
 
 episodes = os.environ.get("AQUAJAX_NB_EPISODES")
 seeds = int(os.environ.get("AQUAJAX_NB_SEEDS", "10"))
@@ -55,7 +56,7 @@ def draw(setup, result, title):
     for k, (name, b) in enumerate(result.baselines.items()):
         ax.plot(days, b.rollout.w, color=f"C{k + 1}", lw=1.2, label=suite.LABELS[name])
     ax.set_ylim(0, 1.15 * float(result.rollout.w_ref[0].max()))
-    learner = cli.LEARNER_LABELS.get(setup.learner, setup.learner)
+    learner = learners.label(setup.learner)
     ax.set(xlabel="day", ylabel="weight (g)", title=f"{title}: {learner} seeds (thin) and baselines")
     ax.legend(fontsize=7)
     names = [learner] + [suite.LABELS[n] for n in result.baselines]

@@ -31,7 +31,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from omegaconf import OmegaConf
 
-from aquajax import config, disturbance, pipeline, robustness
+from aquajax import config
+from aquajax.experiment import pipeline, robustness
+from aquajax.sim import disturbance
 
 episodes = os.environ.get("AQUAJAX_NB_EPISODES")
 seeds = int(os.environ.get("AQUAJAX_NB_SEEDS", "10"))

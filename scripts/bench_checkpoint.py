@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import orbax.checkpoint as ocp
 
-from aquajax import checkpoint
+from aquajax.training import checkpoint
 
 STATES, ACTIONS, EPISODES = 2208, 11, 15000  # the default cage table, 15000 episodes of log
 

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from aquajax import farmsim, growth, records
+from aquajax.farm import farmsim, records
+from aquajax.sim import growth
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "examples"
 

@@ -27,12 +27,13 @@ YARDSTICKS = ("oracle", "table_search", "dp", "inverse", "feedback")
 
 
 def _run(overrides: list[str]):
-    from aquajax import config, pipeline
+    from aquajax import config
+    from aquajax.experiment import pipeline
 
     setup = config.resolve(config.compose(overrides))
     t0 = time.perf_counter()
     if setup.deep is not None:  # ppo, dqn, sac: rejax's agents (the [deeprl] extra)
-        from aquajax import deeprun
+        from aquajax.experiment import deeprun
 
         (result,), info, _ = deeprun.run(setup, progress=False)
     else:
@@ -47,9 +48,6 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
-    from aquajax import devices
-
-    devices.use_all_cores()  # one host device per core, as aquajax-train trains (before JAX starts)
     from aquajax import learners
     from aquajax.baselines import suite
 

@@ -5,8 +5,10 @@
     python scripts/same_bits.py compare old.npz new.npz                 # identical or not, per array
 
 The cases cover a cage and a tank (one env per run), several envs per run, the authors' code
-(``last_bins`` episodes, 7-day steps) and the plan stopping rule. Run with
-``AQUAJAX_HOST_DEVICES=1`` so both versions train in one process on one device.
+(``last_bins`` episodes, 7-day steps), the plan stopping rule, and ``aquajax-bench``'s setting
+(``mdp=literal learner=q_learning``, cage and tank). Run with
+``AQUAJAX_WORKERS=1 AQUAJAX_HOST_DEVICES=1`` so both versions train in one process on one device
+(versions before 2026-12-24 read the second, later ones the first).
 """
 
 from __future__ import annotations
@@ -22,15 +24,18 @@ CASES = {
     "authors": ["mdp=authors_code", "train.seeds=2", "train.episodes=200", "train.chunk=100"],
     "plan": ["mdp=tracking", "train.stop_on=plan", "train.stop_patience=5", "train.seeds=2", "train.episodes=200",
              "train.chunk=50"],
+    "literal_q": ["mdp=literal", "learner=q_learning", "train.seeds=3", "train.episodes=300", "train.chunk=100"],
+    "literal_q_tank": ["system=tank", "mdp=literal", "learner=q_learning", "train.seeds=3", "train.episodes=200",
+                       "train.chunk=100"],
 }
 
 
 def train(out: str) -> None:
     from aquajax import config
     try:
-        from aquajax.runner import fit
+        from aquajax.training.runner import fit
     except ImportError:  # versions before the runner module
-        from aquajax.train import fit
+        from aquajax.training.train import fit
     arrays = {}
     for name, overrides in CASES.items():
         setup = config.resolve(config.compose([*overrides, "baselines=[]"]))

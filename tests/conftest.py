@@ -14,7 +14,7 @@ Isolation, for every test and every process a test starts (they inherit the envi
   before any test module imports matplotlib, Jupyter or JAX (their caches and config go there), and
   removed when the session ends; so the suite neither reads nor writes the user's home.
 - JAX's persistent compilation cache, which ``aquajax-train`` and ``aquajax-study`` turn on
-  (``aquajax.devices.use_compilation_cache``), goes to ``<pytest basetemp>/jax-cache``.
+  (``aquajax.training.devices.use_compilation_cache``), goes to ``<pytest basetemp>/jax-cache``.
 - A test of the fast tier trains in its own process (``AQUAJAX_WORKERS=1``).
 - Every test runs with its ``tmp_path`` as the working directory, so a Hydra run without
   ``hydra.run.dir`` writes ``outputs/`` or ``multirun/`` there, and the session fails if one
@@ -28,7 +28,8 @@ from pathlib import Path
 
 import pytest
 
-# Two host devices: every train.fit in the suite runs sharded (train.sharded), as on this 2-core machine.
+# Two host devices: every in-process runner.fit of the suite splits its runs over both, as on a machine with
+# two accelerators (the device split's path; on a CPU the commands train in pinned processes of one device each).
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
 
 REPO = Path(__file__).resolve().parent.parent
@@ -46,7 +47,7 @@ _BEFORE = {name for name in WATCHED if (REPO / name).exists()}
 @pytest.fixture(scope="session", autouse=True)
 def _compilation_cache(tmp_path_factory):
     """JAX's persistent compilation cache of every command a test runs, in the session's basetemp."""
-    from aquajax import devices
+    from aquajax.training import devices
 
     cache = tmp_path_factory.getbasetemp() / "jax-cache"
     os.environ[devices.CACHE_ENV] = str(cache)
@@ -57,7 +58,7 @@ def _compilation_cache(tmp_path_factory):
 @pytest.fixture(autouse=True)
 def _in_tmp_path(request, tmp_path, monkeypatch):
     """Each test runs in its own temporary directory; one not marked e2e trains in this process
-    (``$AQUAJAX_WORKERS=1``, aquajax.runner) unless it asks for pinned processes itself."""
+    (``$AQUAJAX_WORKERS=1``, aquajax.training.runner) unless it asks for pinned processes itself."""
     monkeypatch.chdir(tmp_path)
     if request.node.get_closest_marker("e2e") is None:
         monkeypatch.setenv("AQUAJAX_WORKERS", "1")

@@ -7,8 +7,11 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from aquajax import config, discretise, env, evaluate, forcing, growth, metrics, qlearning, reference
+from aquajax import config
 from aquajax.baselines import control, dp, farm, suite
+from aquajax.evaluation import evaluate, metrics
+from aquajax.sim import env, forcing, growth, reference
+from aquajax.tabular import discretise, qlearning
 
 P = growth.preset("thailand")
 SHORT = reference.thailand(1, 31)  # 30 decision days
@@ -158,7 +161,7 @@ def test_dp_value_bounds_every_table_policy():
     keys = jax.random.split(jax.random.PRNGKey(0), 5)
     value = jax.jit(dp.table_policy_value)  # compiled once for the five policies
     for key in keys:  # random tables' greedy policies, as a learner might end with
-        policy = qlearning.greedy_policy(jax.random.normal(key, (grid.n_states, cfg.n_actions)))
+        policy = qlearning.row_argmax(jax.random.normal(key, (grid.n_states, cfg.n_actions)), axis=-1)
         v = np.asarray(value(model, policy, g))
         assert np.all(v <= v_star + 1e-4)
         assert np.any(v < v_star - 1e-2)
@@ -235,7 +238,7 @@ def test_constant_ration_reaches_the_final_weight():
 def test_suite_ordering_on_a_trained_run():
     """The oracle collects at least the reward of every Q-learning greedy policy and of every other
     baseline (undiscounted, same reward); the fine DP at least that of the table DP."""
-    from aquajax import pipeline
+    from aquajax.experiment import pipeline
 
     setup = config.resolve(config.compose(["mdp=tracking", "reference.last_day=57", "train.episodes=300",
                                            "train.seeds=3", "train.chunk=100", "discretise.w_max=80"]))

@@ -1,7 +1,7 @@
 """A run's result does not depend on the batch it trains in: its size, its position, the devices.
 
 XLA:CPU expands ``exp``/``log`` of 1, 2, 4, 8 or 16 floats into its own polynomials and leaves other
-vector widths to the C library, which rounds differently (aquajax.exactmath). In the trainer the
+vector widths to the C library, which rounds differently (aquajax.sim.exactmath). In the trainer the
 exploration probability of a batch of 5, 6, 11, 13 or 14 runs per device was such a vector: one ulp
 there moved an explored action once in about 10^4 run-episodes, and the run went another way.
 """
@@ -11,7 +11,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import config, exactmath, runner, train
+from aquajax import config
+from aquajax.sim import exactmath
+from aquajax.training import runner, train
 
 WIDTHS = (1, 3, 5, 6, 7, 8, 11, 13, 16)
 

@@ -8,7 +8,9 @@ import shutil
 import numpy as np
 import pytest
 
-from aquajax import bench, config, fastloop, loop
+from aquajax import config
+from aquajax.commands import bench
+from benchmarks import fastloop, loop
 
 SHORT = ["reference.last_day=57", "discretise.w_max=70"]  # 56 steps, 63 states: stopping rule fires
 

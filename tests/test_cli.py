@@ -6,8 +6,9 @@ import commands
 import numpy as np
 import pytest
 
-from aquajax import cli, config
+from aquajax import config, learners
 from aquajax.baselines import suite
+from aquajax.commands import train as cli
 
 TINY = ["train.episodes=20", "train.seeds=2", "train.chunk=10", "output.progress=false"]
 NO_BASELINES = ["baselines=[]"]
@@ -139,7 +140,7 @@ def test_forcing_profile_from_csv(tmp_path):
     with pytest.raises(ValueError, match="no column 'temperature'"):
         config.resolve(_compose([f"system.forcing_path={path}"]))
     path.write_text("day,temperature,DO\n1,28,-1\n")
-    with pytest.raises(ValueError, match="DO profile must hold finite values >= 0"):
+    with pytest.raises(ValueError, match=r"line 2: DO=-1 mg/l is outside the physical range \[0, 30\] mg/l"):
         config.resolve(_compose([f"system.forcing_path={path}"]))
 
 
@@ -149,7 +150,7 @@ def test_tank_temperature_grid_outside_preset():
 
 
 def _cli(args, cwd):
-    return commands.run("aquajax.cli", args, cwd)
+    return commands.run("aquajax.commands.train", args, cwd)
 
 
 def _train(overrides, outdir):
@@ -184,7 +185,7 @@ def _check_every_output(out, console, first="oracle"):
     assert tables["q"].shape[0] == 2
     assert tables["policy_changes"].shape == (2, 20)
     assert "outputs in" in console
-    learner = cli.LEARNER_LABELS[config.compose([]).learner.name]  # the default learner's console name
+    learner = learners.label(config.compose([]).learner.name)  # the default learner's console name
     assert suite.LABELS[first] in console and f"{learner} (2 seeds)" in console
     assert "[aquajax] MAPE " in console and ".:" not in console  # one run: no directory label
     assert "Table 4" not in console  # a run on the user's own curve is set beside no paper row
@@ -286,6 +287,21 @@ def test_cli_runs_from_any_directory_and_sweeps(tmp_path):
 
 
 @pytest.mark.e2e
+def test_a_run_in_the_default_place_links_latest_and_prints_the_next_commands(tmp_path):
+    proc = _cli([*TINY, *NO_BASELINES, "train.episodes=10", "output.figures=false"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    latest = tmp_path / "outputs" / "latest"
+    assert latest.is_symlink() and (latest / "metrics.json").is_file()
+    said = proc.stdout + proc.stderr
+    nexts = said[said.index("[aquajax] next:"):].splitlines()[1:4]
+    assert [line.split()[0] for line in nexts] == ["aquajax-advise", "aquajax-report", "aquajax-robustness"]
+    advise = nexts[0].split("#")[0].split()  # the printed line, as pasted into the shell
+    run = commands.run(f"aquajax.commands.{advise[0].removeprefix('aquajax-')}", advise[1:], tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.startswith("[aquajax] feed today (day ")
+
+
+@pytest.mark.e2e
 def test_cli_sweep_with_the_joblib_launcher_preset(tmp_path):
     proc = _cli(["-m", "hydra/launcher=joblib_2cores", *TINY, *NO_BASELINES, "train.episodes=10", "agent.alpha=0.1,0.5",
                  "output.figures=false", f"hydra.sweep.dir={tmp_path / 'sweep'}"], cwd=tmp_path)
@@ -321,7 +337,7 @@ def test_console_summary_labels_grid_points_by_their_directory():
     ([], None),  # the default cage run
 ])
 def test_only_a_paper_experiment_is_set_beside_a_paper_row(overrides, paper_row):
-    from aquajax import report
+    from aquajax.reporting import report
 
     settings = config.describe(config.resolve(_compose(overrides)))
     summary = {c: {"mean": 5.0} for c in report.COLUMNS}

@@ -1,4 +1,4 @@
-"""The configuration's schema (aquajax/schema.py): typed keys in Hydra's ConfigStore, the grid keys
+"""The configuration's schema (aquajax/config/schema.py): typed keys in Hydra's ConfigStore, the grid keys
 derived from it, sweeps expanded by Hydra's own override parser, the learner group."""
 
 import dataclasses
@@ -7,8 +7,12 @@ import shutil
 import pytest
 from omegaconf import OmegaConf
 
-from aquajax import config, disturbance, env, learners, schema, study, train
+from aquajax import config, learners
 from aquajax.baselines import suite
+from aquajax.config import schema
+from aquajax.experiment import study
+from aquajax.sim import disturbance, env
+from aquajax.training import train
 
 
 @pytest.fixture
@@ -16,7 +20,8 @@ def conf(tmp_path, monkeypatch):
     """A copy of conf/ that config.compose and study.expand read instead (add an experiment to it)."""
     copy = tmp_path / "conf"
     shutil.copytree(config.conf_dir(), copy)
-    monkeypatch.setattr(config, "conf_dir", lambda: copy)
+    for where in (config, config.setups):  # the package's name for it and the module's own
+        monkeypatch.setattr(where, "conf_dir", lambda: copy)
     return copy
 
 
@@ -48,6 +53,9 @@ def test_grid_keys_are_derived_from_the_schema():
         "agent.alpha", "agent.gamma", "agent.eps0", "agent.t_eps", "agent.q_init", "agent.q_init_max_feed",
         "train.stop_patience", "reward.lam", "reward.kind", "system.step_days", "learner.trace_decay"}
     for key, (group, name) in config.GRID_KEYS.items():  # a leaf of train.TrainParams
+        if name.startswith("learner."):  # a learner's per-run setting, a leaf of AgentParams.learner
+            assert learners.declared()[name[len("learner."):]].per_run, key
+            continue
         assert name in {"agent": train.AgentParams, "env": env.EnvParams}[group]._fields, key
     setup = config.resolve(config.compose(["+grid={system.step_days: [1, 2], growth.rho: [0.9]}"]))
     params, _, points = config.batch(setup)
@@ -124,3 +132,32 @@ def test_a_scenario_is_composed_like_the_disturbance_group():
         config.scenario("sun")
     with pytest.raises(ValueError, match=r"^disturbance.do_low=-1.0 is outside the allowed range"):
         config.scenario("oxygen", {"do_low": -1.0})
+
+
+@pytest.mark.parametrize("setting", ["train.episodes=200", "train.chunk=50", "agent.alpha=0.2", "train.stop_on=plan"])
+def test_a_deep_learner_refuses_what_only_the_tables_read(setting):
+    with pytest.raises(ValueError, match=f"^{setting.split('=')[0]}=.*learner=ppo does not read it"):
+        config.compose(["learner=ppo", setting])
+    config.compose(["learner=q_learning", setting])  # a table reads it
+    assert config.compose(["learner=ppo", "train.seeds=2"]).train.seeds == 2  # every learner reads seeds
+
+
+def test_config_yaml_writes_the_schemas_defaults_and_no_other():
+    """conf/config.yaml lists every key with its comment; its values are the schema's defaults (the
+    schema, and the modules it reads them from, hold them), so the two cannot drift apart."""
+    import yaml
+    from omegaconf import OmegaConf
+
+    written = yaml.safe_load((config.conf_dir() / "config.yaml").read_text())
+    defaults = OmegaConf.to_container(OmegaConf.structured(schema.Config))
+    differ = []
+
+    def walk(value, default, key):
+        if isinstance(value, dict) and isinstance(default, dict) and value:
+            for k, v in value.items():
+                walk(v, default.get(k, "<not in the schema>"), f"{key}.{k}" if key else k)
+        elif value != default:
+            differ.append(f"{key}: config.yaml {value!r}, schema {default!r}")
+
+    walk({k: v for k, v in written.items() if k not in ("defaults", "hydra")}, defaults, "")
+    assert differ == []

@@ -1,4 +1,4 @@
-"""Deep RL through rejax: the adapter steps as aquajax.env does, maps continuous actions onto the
+"""Deep RL through rejax: the adapter steps as aquajax.sim.env does, maps continuous actions onto the
 grid's bounds and clips them, observes the water and the weight's error, grows every
 episode of a bank on one of its cages; tests/test_deeprun.py trains the agents."""
 
@@ -9,7 +9,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import config, deeprl, env
+from aquajax import config
+from aquajax.learners.deep import deeprl
+from aquajax.sim import env
 
 SHORT = ["reference.last_day=57", "discretise.w_max=80"]
 

@@ -11,7 +11,11 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from aquajax import cli, config, deeprun, robustness
+from aquajax import config
+from aquajax.commands import robustness
+from aquajax.commands import train as cli
+from aquajax.experiment import deeprun
+from aquajax.reporting import rundir
 
 SHORT = ["reference.last_day=57", "discretise.w_max=80", "train.seeds=2", "baselines=[inverse]", "learner.chunks=2"]
 TINY = {"ppo": ["learner=ppo", "learner.rejax.total_timesteps=2048", "learner.rejax.num_envs=8",
@@ -27,7 +31,7 @@ TINY = {"ppo": ["learner=ppo", "learner.rejax.total_timesteps=2048", "learner.re
     (["learner=dqn", "learner.actions=continuous"], r"learner=dqn needs the action grid"),
     (["learner=dqn", "+learner.rejax.agent_kwargs.hidden_layer_sizes=[8]"], r"fixes its network"),
     (["+grid={learner.trace_decay: [0.1, 0.2]}"], r"grid=.* needs a tabular learner"),
-    (["agent.q_init_from=dp"], r"agent.q_init_from=dp warm-starts a table"),
+    (["agent.q_init_from=dp"], r"agent.q_init_from=dp: learner=ppo does not read it"),
     (["learner.observe=[water,salt]"], r"learner.observe=\['water', 'salt'\]: each entry once, from"),
     (["learner.actions=both"], r"learner.actions='both' is unknown; allowed: \['grid', 'continuous', 'continuous_b"),
     (["learner.trace_decay=0.5"], r"learner.trace_decay=0.5 is not a setting of learner=ppo"),
@@ -123,15 +127,15 @@ def test_a_stopped_deep_run_resumes_to_the_uninterrupted_policies(tmp_path, ppo_
 
 @pytest.mark.slow
 def test_robustness_rolls_the_deep_policies_out_beside_the_baselines(ppo_run, capsys):
-    where = robustness.run(ppo_run, "all", {}, cages=8, seed=0, mpc_cages=0)
+    where = robustness.run(ppo_run, robustness.Settings(cages=8, mpc_cages=0))
     rows = json.loads((where / "robustness.json").read_text())["policies"]
     assert list(rows) == ["ppo_seed0", "ppo_seed1", "inverse"]
     assert all(np.isfinite(rows[k]["mape"]["p50"]) for k in rows)
-    for command, call in (("aquajax-advise", robustness.load_tables),):
+    for command, call in (("aquajax-farms", rundir.load_tables),):
         with pytest.raises(ValueError, match=f"holds learner=ppo's networks; {command} reads a run's tables"):
             call(ppo_run, command)
     with pytest.raises(ValueError, match="unvisited=nearest is a table's rule"):
-        robustness.run(ppo_run, "all", {}, cages=8, seed=0, mpc_cages=0, unvisited="nearest")
+        robustness.run(ppo_run, robustness.Settings(cages=8, mpc_cages=0, unvisited="nearest"))
 
 
 @pytest.mark.slow
@@ -149,7 +153,7 @@ def test_the_command_line_trains_stops_on_sigterm_and_resumes(tmp_path):
     out = tmp_path / "run"
     args = [*SHORT, *TINY["ppo"], "learner.chunks=100", "learner.rejax.total_timesteps=204800",
             "output.progress=false", "output.figures=false", f"hydra.run.dir={out}"]
-    proc = commands.start("aquajax.cli", args, tmp_path)
+    proc = commands.start("aquajax.commands.train", args, tmp_path)
     t0 = time.time()
     while not (out / "checkpoint.npz").is_file():
         assert proc.poll() is None, proc.communicate()
@@ -161,7 +165,35 @@ def test_the_command_line_trains_stops_on_sigterm_and_resumes(tmp_path):
     lines = [line for line in stderr.strip().splitlines() if line]
     assert len(lines) == 1 and "stopped by SIGTERM after" in lines[0] and "/100 chunks" in lines[0], stderr
     assert "resume=true" in lines[0] and not (out / "policy_params.npz").exists()
-    resumed = commands.run("aquajax.cli", [*args, "resume=true"], tmp_path)
+    resumed = commands.run("aquajax.commands.train", [*args, "resume=true"], tmp_path)
     assert resumed.returncode == 0, resumed.stderr
     assert "resuming from" in (out / "cli.log").read_text() and (out / "policy_params.npz").is_file()
     assert "PPO (2 seeds)" in resumed.stdout and not (out / "checkpoint.npz").exists()
+
+
+@pytest.mark.slow
+def test_a_deep_runs_networks_advise_todays_ration(ppo_run):
+    """Each seed's advice is its saved network's deterministic action on today's weighing."""
+    import jax.numpy as jnp
+
+    from aquajax.commands import advise as advise_command
+    from aquajax.farm import advice
+    from aquajax.learners.deep import deeprl
+    from aquajax.sim import env
+
+    setup, found = rundir.load_run(ppo_run)
+    assert isinstance(found, deeprun.Policies)
+    model = setup.params.env
+    today = advice.advise(setup, found, model, day=30, weight=40.0, shield=advice.Shield(on=False))
+    assert list(today["policies"])[:2] == ["ppo_seed0", "ppo_seed1"]
+    state = env.EnvState(w=jnp.float32(40.0), t=jnp.int32(advice.step_of(30, setup)), feed=jnp.float32(0.0))
+    for i in range(2):
+        act = deeprl.deterministic_act(found.algo, jax.tree_util.tree_map(lambda x, i=i: x[i], found.params))
+        f, _ = found.fish.controls(act(found.fish.observe_state(state, model)), state, model)
+        assert today["policies"][f"ppo_seed{i}"]["feeding_level"] == pytest.approx(float(f))
+    shielded = advice.advise(setup, found, model, day=30, weight=40.0, shield=advice.Shield(band=1e-4))
+    assert all(shielded["policies"][f"ppo_seed{i}"]["shield"] == "fallback" for i in range(2))
+    with pytest.raises(ValueError, match="which advise without them"):
+        advise_command.run(ppo_run, advise_command.Settings(day=30, weight=40.0, records="farm.csv"))
+    found_cli = advise_command.run(ppo_run, advise_command.Settings(day=30, weight=40.0))
+    assert found_cli["recommended"] in found_cli["policies"]

@@ -1,4 +1,4 @@
-"""Process set-up of the command lines: host devices and the persistent compilation cache."""
+"""Process set-up of the command lines: the cores they train on and the persistent compilation cache."""
 
 import os
 import subprocess
@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from aquajax import devices
+from aquajax.training import devices
 
 SCRIPT = """
-from aquajax import devices
+from aquajax.training import devices
 print(devices.use_compilation_cache())
 import jax, jax.numpy as jnp
 print(float(jax.jit(lambda x: jnp.sin(x).sum())(jnp.arange(5.0))))
@@ -66,8 +66,5 @@ def test_the_suite_keeps_the_cache_and_home_in_temporary_directories(tmp_path_fa
     assert Path(os.environ["HOME"]).name.startswith("aquajax-tests-home-")
 
 
-@pytest.mark.parametrize("value", ["0", "two", "-1"])
-def test_bad_host_device_count_is_refused(monkeypatch, value):
-    monkeypatch.setenv(devices.ENV, value)
-    with pytest.raises(ValueError, match=f"AQUAJAX_HOST_DEVICES='{value}' must be a whole number >= 1"):
-        devices.host_device_count()
+def test_the_commands_train_on_the_cores_this_process_may_use():
+    assert devices.core_count() == len(os.sched_getaffinity(0))

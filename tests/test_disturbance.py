@@ -1,4 +1,4 @@
-"""Disturbance scenarios (aquajax.disturbance): reproducible, bounded, of the stated size."""
+"""Disturbance scenarios (aquajax.sim.disturbance): reproducible, bounded, of the stated size."""
 
 import functools
 
@@ -7,7 +7,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import config, disturbance, env, forcing, growth, reference
+from aquajax import config
+from aquajax.sim import disturbance, env, forcing, growth, reference
 
 P = growth.preset("thailand")
 REF = reference.thailand()

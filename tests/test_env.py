@@ -4,7 +4,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import discretise, env, forcing, growth, reference
+from aquajax.sim import env, forcing, growth, reference
+from aquajax.tabular import discretise
 
 P = growth.preset("thailand")
 REF = reference.thailand()

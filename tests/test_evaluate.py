@@ -1,7 +1,9 @@
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import discretise, env, evaluate, forcing, growth, qlearning, reference
+from aquajax.evaluation import evaluate
+from aquajax.sim import env, forcing, growth, reference
+from aquajax.tabular import discretise, qlearning
 
 P = growth.preset("thailand")
 SHORT = reference.thailand(1, 57)  # 56 steps

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from aquajax import growth
+from aquajax.sim import growth
 
 P = growth.preset("thailand")
 PAPER = growth.preset("paper")

@@ -1,4 +1,4 @@
-"""The gymnax view of the cage and tank environments (aquajax.gymnax_env)."""
+"""The gymnax view of the cage and tank environments (aquajax.learners.deep.gymnax_env)."""
 
 import subprocess
 import sys
@@ -14,8 +14,8 @@ import numpy as np  # noqa: E402
 from gymnax.environments import spaces  # noqa: E402
 from gymnax.wrappers.purerl import LogWrapper  # noqa: E402
 
-from aquajax import env as aenv  # noqa: E402
-from aquajax.gymnax_env import FishGrowth, make  # noqa: E402
+from aquajax.learners.deep.gymnax_env import FishGrowth, make
+from aquajax.sim import env as aenv
 
 B = 64  # envs stepped together
 
@@ -173,7 +173,7 @@ def test_aquajax_imports_without_gymnax():
         "import sys; sys.modules['gymnax'] = None\n"
         "import aquajax\n"
         "try:\n"
-        "    import aquajax.gymnax_env\n"
+        "    import aquajax.learners.deep.gymnax_env\n"
         "except ImportError as e:\n"
         "    assert \"pip install -e '.[gymnax]'\" in str(e), e\n"
         "else:\n"

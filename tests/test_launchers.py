@@ -18,7 +18,7 @@ NO_BASELINES = ["baselines=[]"]
 
 
 def _cli(args, cwd):
-    return commands.run("aquajax.cli", args, cwd)
+    return commands.run("aquajax.commands.train", args, cwd)
 
 
 def _launcher(overrides):
@@ -63,7 +63,7 @@ def test_slurm_preset_renders_the_expected_sbatch_script(tmp_path, monkeypatch):
                                      slurm_max_num_timeout=params.pop("max_num_timeout"))
     base = set(OmegaConf.structured(BaseQueueConf).keys())
     executor.update_parameters(**{k if k in base else f"slurm_{k}": v for k, v in params.items()})
-    script = executor._executor._make_submission_file_text("python -m aquajax.cli", "uid")
+    script = executor._executor._make_submission_file_text("python -m aquajax.commands.train", "uid")
     for line in ("--partition=mine", "--cpus-per-task=2", "--mem=8GB", "--ntasks-per-node=1", "--nodes=1",
                  "--time=60", "--mail-type=END", f"--output={tmp_path}/.submitit/%j/%j_0_log.out"):
         assert f"#SBATCH {line}\n" in script, line

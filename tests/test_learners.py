@@ -9,15 +9,17 @@ import numpy as np
 import pytest
 from test_train import _batch, _setup
 
-from aquajax import learners, runner, train
+from aquajax import learners
 from aquajax.learners import AgentParams, Shape, Transition
+from aquajax.training import runner, train
 
 S, A, R = 4, 3, 2
 
 
 def _agent(alpha=0.5, gamma=0.9):
     values = (alpha, gamma, 0.9, 100.0, 0.0, 0.0, 0.0)
-    return AgentParams(*[jnp.full((R,), x, jnp.float32) for x in values])
+    # every learner's per-run settings at hand (q_lambda's lambda 0: one-step Q-learning)
+    return AgentParams(*[jnp.full((R,), x, jnp.float32) for x in values], learner={"trace_decay": jnp.zeros((R,))})
 
 
 def _tables(learner, agent):
@@ -109,7 +111,7 @@ def test_q_lambda_update_by_hand(n_envs):
     """Two steps of replacing traces, lambda 0.5: run 0 acts greedily twice (the first pair keeps
     its trace 0.45 into the second step), run 1 explores in the second step (its trace is cut)."""
     learner = learners.make("q_lambda", Shape(S, A, n_envs), {"trace_length": 4})
-    agent = _agent()._replace(trace_decay=jnp.full((R,), 0.5))
+    agent = _agent()._replace(learner={"trace_decay": jnp.full((R,), 0.5)})
     state = _tables(learner, agent)
     cursor = learner.start(state, jnp.full((n_envs, R), 1, jnp.int32))
     chex.assert_shape([cursor.pair, cursor.trace], (4, n_envs, R))
@@ -285,7 +287,8 @@ def _runs():
     a run stops after an episode that changed no greedy action."""
     static, params = _setup(episodes=20, chunk=10, patience=1)
     batch = _batch(params, 4)
-    agent = batch.agent._replace(eps0=jnp.array([0.9, 0.0, 0.9, 0.9]), trace_decay=jnp.array([0.0, 0.0, 0.8, 0.8]))
+    agent = batch.agent._replace(eps0=jnp.array([0.9, 0.0, 0.9, 0.9]),
+                                 learner={"trace_decay": jnp.array([0.0, 0.0, 0.8, 0.8])})
     return static, batch._replace(agent=agent), jax.random.split(jax.random.PRNGKey(5), 4)
 
 
@@ -367,7 +370,8 @@ def test_each_learner_trains_with_several_envs_per_run(name):
     static, params = _setup(episodes=6, chunk=6, n_envs=3)
     keys = jax.random.split(jax.random.PRNGKey(2), 2)
     fn = jax.jit(train.make_train(static._replace(learner=name))[2])
-    batch = _batch(params, 2)._replace(agent=_batch(params, 2).agent._replace(trace_decay=jnp.full((2,), 0.8)))
+    batch = _batch(params, 2)
+    batch = batch._replace(agent=batch.agent._replace(learner={"trace_decay": jnp.full((2,), 0.8)}))
     state, logs = fn(keys, batch)
     again, _ = fn(keys, batch)
     _same(state, again)
@@ -385,7 +389,7 @@ def test_learner_settings_reach_the_trainer_and_the_outputs():
 
     setup = config.resolve(config.compose(["learner=q_lambda", "learner.trace_length=48"]))
     assert setup.static.learner_options == (("traces", "replacing"), ("trace_length", 48))
-    assert float(setup.params.agent.trace_decay) == pytest.approx(0.8)
+    assert float(setup.params.agent.learner["trace_decay"]) == pytest.approx(0.8)
     described = config.describe(setup)
     assert described["learner_settings"] == {"traces": "replacing", "trace_length": 48, "trace_decay": 0.8}
     assert "trace_decay" not in described["agent"]
@@ -393,7 +397,7 @@ def test_learner_settings_reach_the_trainer_and_the_outputs():
     assert dyna.static.learner_options == (("planning_steps", 10),) and train.make_learner(dyna.static).draws == 10
     plain = config.resolve(config.compose(["learner=q_learning"]))
     assert plain.static.learner_options == () and "learner_settings" not in config.describe(plain)
-    assert float(plain.params.agent.trace_decay) == 0.0
+    assert plain.params.agent.learner == {}
 
 
 def test_a_grid_sweeps_lambda_in_one_call():
@@ -402,7 +406,7 @@ def test_a_grid_sweeps_lambda_in_one_call():
     overrides = ["learner=q_lambda", "train.seeds=2", "+grid={learner.trace_decay: [0, 0.9]}"]
     setup = config.resolve(config.compose(overrides))
     params, _, points = config.batch(setup)
-    np.testing.assert_allclose(params.agent.trace_decay, [0.0, 0.0, 0.9, 0.9])
+    np.testing.assert_allclose(params.agent.learner["trace_decay"], [0.0, 0.0, 0.9, 0.9])
     assert points == [{"learner.trace_decay": 0.0}, {"learner.trace_decay": 0.9}]
     with pytest.raises(ValueError, match=r"^grid.learner.trace_decay is not a setting of learner=q_learning; its "
                                          r"settings: \[\]$"):
@@ -413,11 +417,90 @@ def test_bad_learner_settings_fail_in_one_line(caplog):
     from aquajax import config
 
     with pytest.raises(ValueError, match=r"^learner.trace_decay=1.5 is out of range; allowed: \[0, 1\]$"):
-        train.check_agent(_setup()[1].agent._replace(trace_decay=1.5))
+        train.check_agent(_setup()[1].agent._replace(learner={"trace_decay": jnp.float32(1.5)}), "q_lambda")
     with pytest.raises(ValueError, match=r"^learner.traces='dutch' is unknown; allowed: \['accumulating', "):
         config.resolve(config.compose(["learner=q_lambda", "learner.traces=dutch"]))
-    with pytest.raises(ValueError, match=r"^learner.trace_length must be set for learner=q_lambda"):
-        config.resolve(config.compose(["learner=q_lambda", "learner.trace_length=null"]))
+    unset = config.resolve(config.compose(["learner=q_lambda", "learner.trace_length=null"]))
+    assert dict(unset.static.learner_options)["trace_length"] == 32  # null: the module's default
     config.resolve(config.compose(["learner=q_lambda", "learner.trace_decay=0.95"]))
     assert any("learner.trace_length=32 drops traces up to (gamma lambda)^K = 0.19" in r.getMessage()
                for r in caplog.records)
+
+
+# ----------------------------------------------------------------------------- a learner of one's own
+
+NEW_LEARNER = '''"""Q-learning whose step is alpha times learner.step_scale (one value per run) toward a target
+with a reward bonus of learner.bonus (static): a learner with settings of its own, for the test."""
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from aquajax.learners.base import Learner, Setting, epsilon_greedy_act, greedy_after, greedy_cursor
+from aquajax.ranges import at_least, within
+from aquajax.tabular import kernels, qlearning, table
+
+LABEL = "scaled Q"
+SETTINGS = {"step_scale": Setting(1.0, within(0, 1, "(]"), per_run=True), "bonus": Setting(0.0, at_least(0))}
+
+
+class Tables(NamedTuple):
+    q: jax.Array  # (S, R, A)
+
+
+def make(shape, bonus):
+    if shape.n_envs != 1:
+        raise ValueError("learner=scaled_q trains one env per run")
+
+    def update(state, cursor, tr, agent, learn):
+        q, n_runs = state.q.reshape(-1), state.q.shape[1]
+        best_next = kernels.row_argmax_max(table.rows(q, tr.s_next, shape.n_actions))[1]
+        target = qlearning.td_target(tr.r + bonus, tr.discount, best_next)
+        index = table.entry(tr.s, tr.a, shape.n_actions, n_runs)
+        q_sa = q.at[index].get(mode="promise_in_bounds")
+        step = agent.alpha * agent.learner["step_scale"]
+        q = table.set_entries(q, index[0], jnp.where(learn, q_sa + step * (target - q_sa), q_sa)[0])
+        greedy_next, _ = greedy_after(q, tr, shape.n_actions)
+        return Tables(q=q.reshape(state.q.shape)), cursor._replace(greedy=greedy_next), None
+
+    return Learner(init=Tables, start=lambda state, s0: greedy_cursor(state.q, s0, shape.n_actions, 1),
+                   act=epsilon_greedy_act(shape), update=update, greedy=lambda state: table.greedy(state.q),
+                   writes_once=False)
+'''
+
+
+@pytest.mark.e2e
+def test_a_new_learner_with_settings_of_its_own_is_one_module_and_one_yaml(tmp_path, monkeypatch):
+    """In a copy of the package and conf/, add one module and one yaml: the learner trains, its
+    per-run setting varies in a grid, its static one reaches make, its ranges and label are its own."""
+    import json
+    import shutil
+    from pathlib import Path
+
+    import commands
+
+    root, copy = Path(__file__).resolve().parents[1], tmp_path / "checkout"
+    shutil.copytree(root / "aquajax", copy / "aquajax", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(root / "conf", copy / "conf")
+    (copy / "aquajax" / "learners" / "scaled_q.py").write_text(NEW_LEARNER)
+    (copy / "conf" / "learner" / "scaled_q.yaml").write_text("# Q-learning with a scaled step (the test's)\nname: "
+                                                             "scaled_q\n")
+    monkeypatch.setenv("PYTHONPATH", str(copy))
+    tiny = ["learner=scaled_q", "train.episodes=30", "train.chunk=15", "train.seeds=2", "baselines=[]",
+            "output.figures=false", "output.progress=false", "reference.last_day=57"]
+    out = tmp_path / "run"
+    proc = commands.run("aquajax.commands.train", [*tiny, "learner.bonus=0.01", "+grid={learner.step_scale: [0.5, 1]}",
+                                                    f"hydra.run.dir={out}"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    points = [json.loads((out / f"point_00{i}" / "metrics.json").read_text()) for i in (0, 1)]
+    assert [p["point"] for p in points] == [{"learner.step_scale": 0.5}, {"learner.step_scale": 1.0}]
+    assert [p["settings"]["learner_settings"] for p in points] == [{"bonus": 0.01, "step_scale": s} for s in (0.5, 1)]
+    assert points[0]["mape"]["per_seed"] != points[1]["mape"]["per_seed"]
+    bad = commands.run("aquajax.commands.train", [*tiny, "learner.step_scale=0", f"hydra.run.dir={tmp_path / 'bad'}"],
+                       tmp_path)
+    assert bad.returncode == 2 and bad.stderr.strip() == ("aquajax-train: error: learner.step_scale=0.0 is out of "
+                                                         "range; allowed: (0, 1]")
+    one = commands.run("aquajax.commands.train", [*tiny, f"hydra.run.dir={tmp_path / 'one'}", "baselines=[constant]"],
+                       tmp_path)
+    assert one.returncode == 0 and "scaled Q (2 seeds)" in one.stdout + one.stderr

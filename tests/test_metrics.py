@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from aquajax import metrics
+from aquajax.evaluation import metrics
 
 
 def test_metrics_by_hand():

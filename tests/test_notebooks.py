@@ -1,6 +1,6 @@
 """Execute every notebook (jupytext .py files) on a tiny setting."""
 
-import os
+import re
 from pathlib import Path
 
 import jupytext
@@ -29,7 +29,9 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     assert any(o.get("output_type") == "display_data" for o in outputs)  # figures were drawn
 
 
-def test_there_are_notebooks():
-    assert {p.stem for p in NOTEBOOKS} >= {"01_growth_model", "02_cage_and_tank", "03_sensitivity_tables",
-                                           "04_baselines", "05_robustness"}
-    assert os.path.isdir(NOTEBOOKS[0].parent)
+def test_every_notebook_is_listed_with_how_to_run_it():
+    """notebooks/README.md names each notebook (and no other) and the command that executes one."""
+    readme = (NOTEBOOKS[0].parent / "README.md").read_text()
+    listed = set(re.findall(r"^\| `(\w+)\.py` \|", readme, flags=re.M))
+    assert listed == {p.stem for p in NOTEBOOKS} and len(listed) >= 5
+    assert "jupytext --to ipynb --execute notebooks/" in readme

@@ -5,7 +5,7 @@ from types import SimpleNamespace
 import matplotlib.pyplot as plt
 import numpy as np
 
-from aquajax import plots
+from aquajax.reporting import plots
 
 
 def test_policy_figure_draws_every_tenth_of_a_window_and_each_seeds_last_episode():

@@ -3,8 +3,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import config, policy
-from aquajax.discretise import Discretiser
+from aquajax import config
+from aquajax.tabular import policy
+from aquajax.tabular.discretise import Discretiser
 
 GRID = Discretiser(dw=10.0, dt=7, w_min=5.0, n_wbins=4, n_tbins=2)
 
@@ -37,6 +38,31 @@ def test_argmax_rule_is_the_plain_argmax():
     assert int(policy.deployed(q, q0, GRID, "argmax")[0]) == 0  # an unvisited state: action 0
 
 
+def test_the_model_rule_deploys_tried_actions_and_the_models_elsewhere():
+    q, q0 = _table()
+    model = jnp.asarray([1, 1, 2, 2, 0, 1, 2, 1], jnp.int32)
+    actions = policy.deployed(q, q0, GRID, "model", model)
+    assert actions.tolist() == [1, 2, 2, 0, 0, 1, 2, 1]  # visited w1 and w3 of time bin 0: their best tried
+    with pytest.raises(ValueError, match="needs the model's action"):
+        policy.deployed(q, q0, GRID, "model")
+
+
+def test_the_models_state_actions_are_the_one_step_inverse_at_each_states_middle():
+    from aquajax.baselines import inverse
+    from aquajax.sim import env
+
+    setup = config.resolve(config.compose(["baselines=[]"]))
+    cfg, grid, params = setup.static.env, setup.static.grid, setup.params.env
+    actions = inverse.state_actions(params, cfg, grid)
+    chex.assert_shape(actions, (grid.n_states,))
+    for t_bin, w_bin in ((0, 0), (3, 5), (grid.n_tbins - 1, grid.n_wbins - 1)):
+        t = min(t_bin * grid.dt, cfg.horizon - 1)
+        w = grid.w_min + (w_bin + 0.5) * grid.dw
+        state = env.EnvState(w=jnp.float32(w), t=jnp.int32(t), feed=jnp.float32(0.0))
+        assert int(actions[t_bin * grid.n_wbins + w_bin]) == int(inverse.grid_action(state, params, cfg))
+    assert len(set(np.asarray(actions).tolist())) > 1  # light fish are fed more than heavy ones
+
+
 def test_tried_is_what_moved_from_the_initial_table():
     q, q0 = _table()
     moved = policy.tried(q, q0)
@@ -47,7 +73,8 @@ def test_tried_is_what_moved_from_the_initial_table():
 
 def test_an_unknown_rule_is_a_one_line_error():
     q, q0 = _table()
-    with pytest.raises(ValueError, match=r"unknown evaluate.unvisited 'first'; allowed: \['argmax', 'nearest'\]"):
+    allowed = r"\['argmax', 'nearest', 'model'\]"
+    with pytest.raises(ValueError, match=rf"unknown evaluate.unvisited 'first'; allowed: {allowed}"):
         policy.deployed(q, q0, GRID, "first")
     with pytest.raises(ValueError, match="evaluate.unvisited"):
         config.resolve(config.compose(["evaluate.unvisited=first"]))
@@ -55,7 +82,7 @@ def test_an_unknown_rule_is_a_one_line_error():
 
 @pytest.mark.slow  # 10 s: make test-all
 def test_a_trained_run_deploys_only_tried_actions_where_it_learnt():
-    from aquajax import pipeline
+    from aquajax.experiment import pipeline
 
     setup = config.resolve(config.compose(["train.episodes=30", "train.seeds=2", "baselines=[]",
                                            "evaluate.unvisited=nearest", "reference.last_day=41",

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from aquajax import reference
+from aquajax.sim import reference
 
 
 def test_thailand_daily_curve():

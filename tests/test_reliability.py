@@ -8,7 +8,7 @@ import commands
 import numpy as np
 import pytest
 
-from aquajax import checkpoint, runner
+from aquajax.training import checkpoint
 
 RUN = ["train.episodes=1500", "train.seeds=2", "train.chunk=100", "baselines=[]", "output.figures=false",
        "output.progress=false"]
@@ -16,18 +16,24 @@ QUICK = ["train.episodes=20", "train.seeds=2", "train.chunk=10", "baselines=[]",
          "output.progress=false"]
 
 
+def checkpoint_files(path):
+    """The checkpoint files a run with ``checkpoint=path`` has written so far: ``path``, or its
+    pinned processes' shares (:func:`aquajax.training.runner.share_checkpoint`)."""
+    return [path] if path.is_file() else sorted(path.parent.glob(f"{path.stem}.share*of*{path.suffix}"))
+
+
 def _cli(args, cwd):
-    return commands.run("aquajax.cli", args, cwd)
+    return commands.run("aquajax.commands.train", args, cwd)
 
 
 def _start(args, cwd):
-    return commands.start("aquajax.cli", args, cwd)
+    return commands.start("aquajax.commands.train", args, cwd)
 
 
 def _wait_for_checkpoint(run, proc, timeout=120):
     """The checkpoint files of ``run`` (one per pinned process that trains it), once one exists."""
     t0 = time.time()
-    while not (found := runner.checkpoint_files(run / checkpoint.FILENAME)):
+    while not (found := checkpoint_files(run / checkpoint.FILENAME)):
         assert proc.poll() is None, proc.communicate()
         assert time.time() - t0 < timeout
         time.sleep(0.05)
@@ -52,9 +58,9 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path):
     _, meta = checkpoint.load(first)
     assert meta["fingerprint"]
     time.sleep(1)  # the pinned processes die with the command: no checkpoint changes after it
-    stamps = {p: p.stat().st_mtime_ns for p in runner.checkpoint_files(killed / checkpoint.FILENAME)}
+    stamps = {p: p.stat().st_mtime_ns for p in checkpoint_files(killed / checkpoint.FILENAME)}
     time.sleep(2)
-    assert {p: p.stat().st_mtime_ns for p in runner.checkpoint_files(killed / checkpoint.FILENAME)} == stamps
+    assert {p: p.stat().st_mtime_ns for p in checkpoint_files(killed / checkpoint.FILENAME)} == stamps
     resumed = _cli(RUN + [f"hydra.run.dir={killed}", "resume=true"], tmp_path)
     assert resumed.returncode == 0, resumed.stderr
     assert "resuming from" in (killed / "cli.log").read_text()
@@ -63,7 +69,7 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path):
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
     ma, mb = (json.loads((d / "metrics.json").read_text()) for d in (whole, killed))
     assert ma["mape"] == mb["mape"] and ma["episodes"] == mb["episodes"]
-    assert not runner.checkpoint_files(killed / checkpoint.FILENAME)  # removed once training is complete
+    assert not checkpoint_files(killed / checkpoint.FILENAME)  # removed once training is complete
     again = _cli(RUN + [f"hydra.run.dir={killed}", "resume=true"], tmp_path)
     assert again.returncode == 0 and "nothing to do" in again.stdout
 
@@ -79,7 +85,7 @@ def test_sigterm_writes_a_checkpoint_and_says_how_to_resume(tmp_path):
     lines = [line for line in stderr.strip().splitlines() if line]
     assert len(lines) == 1 and "Traceback" not in stderr, stderr
     assert "stopped by SIGTERM" in lines[0] and "resume=true" in lines[0] and f"hydra.run.dir={out}" in lines[0]
-    for path in runner.checkpoint_files(out / checkpoint.FILENAME):
+    for path in checkpoint_files(out / checkpoint.FILENAME):
         leaves, _ = checkpoint.load(path)
         assert 0 < int(leaves["chunks_done"]) < 300
 

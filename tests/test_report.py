@@ -2,7 +2,8 @@ import json
 
 import pytest
 
-from aquajax import report
+from aquajax.commands import report as report_command
+from aquajax.reporting import report
 
 
 def _write(root, name, t_eps, episodes, mape, experiment="paper_table6", system="tank", point=None, config=None):
@@ -135,7 +136,7 @@ def test_report_of_a_multirun_sweep_from_the_command_line(tmp_path, capsys):
     for job, kind in (("0", "l2"), ("1", "l1")):
         _write(tmp_path, job, None, [50.0], [4.0], experiment=None, system="tank", point={},
                config={"reward": {"kind": kind, "lam": 0.1}, "train": {"seeds": 1}})
-    report.main([str(tmp_path)])
+    report_command.main([str(tmp_path)])
     out = capsys.readouterr().out
     assert "| run | reward.kind |" in out and "| 0 | l2 |" in out and "| 1 | l1 |" in out
     assert "wrote" in out

@@ -1,7 +1,7 @@
 import jax.numpy as jnp
 import pytest
 
-from aquajax import rewards
+from aquajax.sim import rewards
 
 
 @pytest.mark.parametrize(

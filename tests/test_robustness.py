@@ -4,11 +4,15 @@ disturbance with zero spread is the nominal training."""
 import json
 
 import commands
+import jax
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from aquajax import config, disturbance, pipeline, robustness
+from aquajax import config
+from aquajax.commands import robustness as robustness_command
+from aquajax.experiment import pipeline, robustness
+from aquajax.sim import disturbance, growth
 
 TINY = ["reference.last_day=57", "discretise.w_max=80", "train.episodes=200", "train.seeds=2", "train.chunk=100",
         "output.progress=false"]
@@ -76,13 +80,13 @@ def test_training_under_a_zero_spread_disturbance_is_nominal_training():
 
 
 def _robustness_cli(args, cwd):
-    return commands.run("aquajax.robustness", args, cwd)
+    return commands.run("aquajax.commands.robustness", args, cwd)
 
 
 @pytest.mark.e2e
 def test_robustness_command_on_a_run_directory(tmp_path):
     run = tmp_path / "run"
-    train = commands.run("aquajax.cli", [*TINY, "baselines=[oracle,constant]", "output.figures=false",
+    train = commands.run("aquajax.commands.train", [*TINY, "baselines=[oracle,constant]", "output.figures=false",
                                          f"hydra.run.dir={run}"], tmp_path)
     assert train.returncode == 0, train.stderr
     proc = _robustness_cli([str(run), "disturbance=temperature", "cages=32", "seed=3", "mpc_cages=0"], tmp_path)
@@ -90,13 +94,14 @@ def test_robustness_command_on_a_run_directory(tmp_path):
     assert "robustness under disturbance=temperature" in proc.stdout
     payload = json.loads((run / "robustness" / "temperature" / "robustness.json").read_text())
     assert (run / "robustness" / "temperature" / "robustness.png").is_file()
-    assert set(payload["policies"]) == {"q_seed0", "q_seed1", "oracle", "constant"}
+    assert set(payload["policies"]) == {"q_seed0", "q_seed1", "q_shield_seed0", "q_shield_seed1", "oracle", "constant"}
+    assert payload["shield"] == {"band": 0.05, "every": 7} and payload["over_seeds_shielded"]["seeds"] == 2
     for row in payload["policies"].values():
         for metric in ("mape", "final_weight", "total_food", "fcr"):
             assert set(row[metric]) == {"mean", "std", "p5", "p25", "p50", "p75", "p95"}
         assert 0 <= row["share_within_5pct"] <= 1 and row["cages"] == 32
     bad = _robustness_cli([str(run), "disturbance=storm"], tmp_path)
-    assert bad.returncode == 2 and "unknown disturbance 'storm'" in bad.stderr
+    assert bad.returncode == 2 and "disturbance='storm' is unknown" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
     missing = _robustness_cli([str(tmp_path / "nowhere")], tmp_path)
     assert missing.returncode == 2 and "not a finished aquajax run directory" in missing.stderr
@@ -114,6 +119,84 @@ def test_the_learnt_policies_are_summarised_over_their_seeds():
     assert found["mape_p95"]["median"] == 11.0 and found["share_within_5pct"]["median"] == 0.5
     assert found["feed_p50"] == {"median": 310.0, "min": 300.0, "max": 320.0}
     assert robustness.over_seeds({"inverse": rows["inverse"]}) is None
-    assert "over the 3 seeds (median, range): MAPE 5.00 (4.00-6.00)" in robustness.table(
+    assert "over the 3 seeds (median, range): MAPE 5.00 (4.00-6.00)" in robustness_command.table(
         {k: dict(v, cages=8, seconds=0.1, final_weight={"p50": 400.0}, mape=dict(v["mape"], p5=0.0))
          for k, v in rows.items()}, "all")
+
+
+def test_water_that_leaves_the_fish_nothing_to_grow_on_is_reported(caplog):
+    """27.7 C lies inside thailand's [27.64, 31.76] C, but its temperature factor is about 0.017."""
+    with caplog.at_level("WARNING"):
+        config.resolve(config.compose(["baselines=[]"]))
+    assert "can hardly grow" not in caplog.text
+    with caplog.at_level("WARNING"):
+        setup = config.resolve(config.compose(["baselines=[]", "system.temperature=27.7"]))
+    assert "system.temperature=27.7, DO=5, UIA=0: the water leaves the growth model's fish 1.7 % of" in caplog.text
+    horizon = setup.static.env.horizon
+    poor = disturbance.draw(jax.random.PRNGKey(0), setup.params.env, _scenario("none"), 4, "cage")
+    assert robustness.poor_water_share(poor, horizon) == 1.0
+    nominal = config.resolve(config.compose(["baselines=[]"]))
+    plants = disturbance.draw(jax.random.PRNGKey(0), nominal.params.env, _scenario("all"), 64, "cage")
+    assert robustness.poor_water_share(plants, horizon) < 0.05
+
+
+def test_a_water_record_alone_unless_a_disturbance_is_given():
+    _, chosen = robustness_command.parse(["run", "forcing=water.csv"])
+    assert chosen.scenario_name == "none"
+    _, chosen = robustness_command.parse(["run", "forcing=water.csv", "disturbance=all"])
+    assert chosen.scenario_name == "all"
+    assert robustness_command.parse(["run"])[1].scenario_name == "all"
+
+
+@pytest.mark.slow  # the trained fixture: make test-all
+def test_a_truth_other_than_the_planner_changes_the_fish_not_the_plans(trained):
+    """truth= the run's own preset changes nothing; another preset is the fish's model (the
+    policies, made from the run's setup once, are the same functions either way)."""
+    setup, result = trained
+    fns = robustness.policies(setup, result.q)
+    fns = {name: fns[name] for name in ("q_seed0", "oracle")}
+    none = _scenario("none")
+    nominal, _ = robustness.evaluate_policies(setup, fns, none, cages=2, seed=0)
+    same, _ = robustness.evaluate_policies(setup, fns, none, cages=2, seed=0, truth=growth.preset("thailand"))
+    for name in fns:
+        np.testing.assert_array_equal(same[name].metrics["mape"], nominal[name].metrics["mape"])
+    other, plants = robustness.evaluate_policies(setup, fns, none, cages=2, seed=0, truth=growth.preset("paper"))
+    assert float(plants.growth.Tmin[0]) == 24.0  # the fish's model
+    assert not np.allclose(other["oracle"].metrics["final_weight"], nominal["oracle"].metrics["final_weight"])
+
+
+def test_a_shielded_table_is_the_table_in_a_wide_band_and_the_fallback_in_a_narrow_one():
+    """Inside a band no action leaves, the shield keeps every action of the table; in a band no action
+    meets, it falls back to the fine DP every day. The fine DP itself is no row unless asked for."""
+    setup = config.resolve(config.compose(TINY + ["baselines=[dp_fine]"]))
+    grid, cfg = setup.static.grid, setup.static.env
+    q = np.asarray(jax.random.normal(jax.random.PRNGKey(0), (2, grid.n_states, cfg.n_actions)))
+    none = _scenario("none")
+
+    def mape(band):
+        fns = robustness.policies(setup, q, shield=robustness.Shield(band=band, every=7))
+        outcomes, _ = robustness.evaluate_policies(setup, fns, none, cages=2, seed=0)
+        return {name: o.metrics["mape"] for name, o in outcomes.items()}
+
+    wide = mape(0.999)
+    assert set(wide) == {"q_seed0", "q_seed1", "q_shield_seed0", "q_shield_seed1", "dp_fine"}
+    for i in range(2):
+        np.testing.assert_allclose(wide[f"q_shield_seed{i}"], wide[f"q_seed{i}"], rtol=1e-5)
+    narrow = mape(1e-7)
+    for i in range(2):
+        np.testing.assert_allclose(narrow[f"q_shield_seed{i}"], narrow["dp_fine"], rtol=1e-4)
+    assert not np.allclose(wide["q_seed0"], wide["dp_fine"], rtol=1e-2)  # the two limits differ
+    no_fine = config.resolve(config.compose(TINY + ["baselines=[oracle]"]))
+    fns = robustness.policies(no_fine, q, shield=robustness.Shield())
+    assert set(fns) == {"q_seed0", "q_seed1", "q_shield_seed0", "q_shield_seed1", "oracle"}
+
+
+def test_the_shielded_tables_are_summarised_apart():
+    def row(p50):
+        return {"mape": {"p50": p50, "p95": p50}, "share_within_5pct": 1.0, "total_food": {"p50": 1.0}}
+
+    rows = {"q_seed0": row(10.0), "q_seed1": row(20.0), "q_shield_seed0": row(1.0), "q_shield_seed1": row(3.0),
+            "dp_fine": row(0.5)}
+    assert robustness.over_seeds(rows)["mape_p50"]["median"] == 15.0
+    assert robustness.over_seeds(rows, shielded=True)["mape_p50"] == {"median": 2.0, "min": 1.0, "max": 3.0}
+    assert robustness.family("q_shield_seed12") == "q_shield" and robustness.family("dp_fine") is None

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import runner
+from aquajax.training import devices, runner
 from tests.test_train import _setup
 
 
@@ -32,7 +32,7 @@ def test_shares_cover_every_run_once():
 
 def test_split_pad_select_join_follow_each_leafs_run_axis():
     static, params, keys = _runs(3)
-    from aquajax import train
+    from aquajax.training import train
 
     state = jax.jit(train.make_train(static)[0])(keys, params)
     S, A = static.grid.n_states, static.env.n_actions
@@ -76,12 +76,28 @@ def test_pinned_processes_stop_on_request_and_resume_bit_for_bit(tmp_path):
 
 def test_process_count_follows_the_environment(monkeypatch):
     monkeypatch.delenv(runner.ENV, raising=False)
-    monkeypatch.setenv("AQUAJAX_HOST_DEVICES", "1")  # "use one core": train in this process
+    monkeypatch.setattr(devices, "core_count", lambda: 1)  # one core: train in this process
     assert runner.process_count(10) == 1
-    monkeypatch.setenv("AQUAJAX_HOST_DEVICES", "3")
+    monkeypatch.setattr(devices, "core_count", lambda: 3)  # one pinned process per core
     assert runner.process_count(10) == 3 and runner.process_count(2) == 2  # at most one per run
     monkeypatch.setenv(runner.ENV, "1")
     assert runner.process_count(10) == 1
     monkeypatch.setenv(runner.ENV, "two")
     with pytest.raises(ValueError, match="AQUAJAX_WORKERS='two' must be a whole number >= 1"):
         runner.process_count(10)
+
+
+def _placement(item: int) -> tuple[int, list[int], int]:
+    import jax
+
+    return item, sorted(os.sched_getaffinity(0)), len(jax.devices())
+
+
+@pytest.mark.e2e
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="needs os.sched_setaffinity")
+def test_calls_shared_over_pinned_processes_keep_their_order_one_core_one_device_each():
+    """The study's baselines are placed so (aquajax.experiment.study.shared_baselines)."""
+    found = runner.map_in_processes(_placement, list(range(5)), 2)
+    assert [item for item, _, _ in found] == list(range(5))
+    assert all(len(cores) == 1 and n_devices == 1 for _, cores, n_devices in found)
+    assert runner.map_in_processes(_placement, [7], 2)[0][0] == 7  # one item: in this process

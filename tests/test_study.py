@@ -7,7 +7,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import cli, config, pipeline, study
+from aquajax import config
+from aquajax.commands import study as study_command
+from aquajax.experiment import pipeline, study
+from aquajax.reporting import rundir
 
 TINY = ["train.episodes=30", "train.chunk=15", "train.seeds=2", "reference.last_day=57", "output.figures=false"]
 
@@ -24,7 +27,7 @@ def test_expand_follows_the_experiments_sweep():
 def test_a_job_in_the_study_equals_the_job_alone(tmp_path, mdp):
     """Table 4 (four grids) and Fig. 6 train in one call; each job's tables are those of the job run alone."""
     overrides = TINY + ["baselines=[farm_table,dp]"]
-    study.run(mdp, ["paper_table4", "paper_fig6_tank"], overrides, tmp_path, progress=False)
+    study_command.run(mdp, ["paper_table4", "paper_fig6_tank"], overrides, tmp_path, progress=False)
     for experiment, sub in (("paper_table4", "dw15_dt10"), ("paper_fig6_tank", "")):
         where = tmp_path / experiment / mdp / "latest" / sub
         job = [o for o, s in study.expand(experiment, mdp, overrides) if s == sub][0]
@@ -47,16 +50,17 @@ def test_a_cage_and_a_tank_group_both_write_their_outputs(tmp_path, monkeypatch)
     """Two training groups: the first one's outputs are written while the second trains; a failed
     write surfaces as the study's error."""
     overrides = TINY + ["baselines=[]", "train.seeds=1"]
-    study.run("tracking", ["paper_fig6_tank", "paper_fig5_cage"], overrides, tmp_path, progress=False)
+    study_command.run("tracking", ["paper_fig6_tank", "paper_fig5_cage"], overrides, tmp_path, progress=False)
     for experiment in ("paper_fig6_tank", "paper_fig5_cage"):
         assert (tmp_path / experiment / "tracking" / "latest" / "metrics.json").is_file()
 
     def fail(*args, **kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr(cli, "write_outputs", fail)
+    monkeypatch.setattr(rundir, "write_outputs", fail)
     with pytest.raises(OSError, match="disk full"):
-        study.run("tracking", ["paper_fig6_tank", "paper_fig5_cage"], overrides, tmp_path / "again", progress=False)
+        study_command.run("tracking", ["paper_fig6_tank", "paper_fig5_cage"], overrides, tmp_path / "again",
+                          progress=False)
 
 
 def test_distinct_runs_finds_the_repeats():
@@ -73,16 +77,16 @@ def test_distinct_runs_finds_the_repeats():
 
 def test_bad_names_are_refused(capsys):
     with pytest.raises(SystemExit) as err:
-        study.main(["tracking", "--experiments", "paper_table9"])
+        study_command.main(["tracking", "--experiments", "paper_table9"])
     assert err.value.code == 2
     assert "unknown experiment 'paper_table9'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
-        study.main(["fast"])
+        study_command.main(["fast"])
     assert "unknown MDP preset 'fast'" in capsys.readouterr().err
 
 
 def test_a_deep_learner_is_refused_before_anything_trains(capsys):
     with pytest.raises(SystemExit) as err:
-        study.main(["tracking", "--experiments", "paper_fig5_cage", "--", "learner=ppo"])
+        study_command.main(["tracking", "--experiments", "paper_fig5_cage", "--", "learner=ppo"])
     assert err.value.code == 2
     assert "learner=ppo: aquajax-study trains tables together" in capsys.readouterr().err

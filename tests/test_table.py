@@ -1,10 +1,10 @@
-"""aquajax.table: the (S, R, A) layout of a batch's tables, its reads and its writes."""
+"""aquajax.tabular.table: the (S, R, A) layout of a batch's tables, its reads and its writes."""
 
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import kernels, table
+from aquajax.tabular import kernels, table
 
 S, R, A = 5, 3, 4
 

@@ -4,7 +4,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import discretise, env, forcing, growth, loop, qlearning, reference, runner, train
+from aquajax.sim import env, forcing, growth, reference
+from aquajax.tabular import discretise, qlearning
+from aquajax.training import runner, train
+from benchmarks import loop
 
 P = growth.preset("thailand")
 SHORT = reference.thailand(1, 57)  # 56 steps: fast, and long enough to cross time bins
@@ -20,9 +23,11 @@ def _setup(system="cage", reward="l2", timing="current", episode_end="fixed", ep
     grid = discretise.make(dw, 7, SHORT.w0, 60.0, SHORT.n_steps)
     static = train.TrainStatic(
         cfg, grid, n_envs=n_envs, episodes=episodes, chunk=chunk, episode_end=episode_end,
-        max_steps=max_steps or SHORT.n_steps, stop_on=stop_on,
+        max_steps=max_steps or SHORT.n_steps, stop_on=stop_on, per_env_systems=False, learner="q_learning",
+        learner_options=(),
     )
-    agent = train.AgentParams(*[jnp.float32(x) for x in (0.3, gamma, 0.9, 20.0, 0.0, q_max, patience)])
+    agent = train.AgentParams(*[jnp.float32(x) for x in (0.3, gamma, 0.9, 20.0, 0.0, q_max, patience)],
+                              learner={"trace_decay": jnp.float32(0.0)})  # q_lambda's, for tests that switch to it
     return static, train.TrainParams(ep, agent)
 
 
@@ -53,7 +58,7 @@ def test_exploration_schedule_and_choice():
     choose = lambda u, p: int(qlearning.epsilon_greedy(q_s, jnp.float32(u), jnp.float32(p)))  # noqa: E731
     assert choose(0.05, 0.1) == 1  # greedy
     assert [choose(u, 0.2) for u in (0.2, 0.39, 0.41, 0.61, 0.81, 0.9999)] == [0, 0, 1, 2, 3, 3]
-    np.testing.assert_array_equal(qlearning.greedy_policy(jnp.array([[0.0, 0.0], [1.0, 2.0]])), [0, 1])
+    np.testing.assert_array_equal(qlearning.row_argmax(jnp.array([[0.0, 0.0], [1.0, 2.0]])), [0, 1])
 
 
 def _trainer_vs_loop(static, params):
@@ -277,8 +282,8 @@ def test_results_do_not_depend_on_the_number_of_devices(kwargs):
 def test_stopped_runs_leave_the_batch_with_the_same_results(tmp_path, monkeypatch):
     """Compaction (stopped runs leave the working batch) changes no run's result, nor a resume."""
     sizes = []
-    working = runner._Working
-    monkeypatch.setattr(runner, "_Working", lambda state, params, live, devices: sizes.append(len(live))
+    working = runner.Working
+    monkeypatch.setattr(runner, "Working", lambda state, params, live, devices: sizes.append(len(live))
                         or working(state, params, live, devices))
     static, params = _setup(episodes=300, chunk=10)
     batch = _batch(params, 5)

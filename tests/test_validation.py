@@ -12,7 +12,9 @@ import jax
 import numpy as np
 import pytest
 
-from aquajax import config, io, metrics
+from aquajax import config
+from aquajax.evaluation import metrics
+from aquajax.reporting import io
 
 TINY = ["train.episodes=20", "train.seeds=2", "train.chunk=10", "output.progress=false"]
 
@@ -151,7 +153,7 @@ def test_undefined_fcr_is_null_with_a_reason():
 
 
 def _cli(args, cwd):
-    return commands.run("aquajax.cli", args, cwd)
+    return commands.run("aquajax.commands.train", args, cwd)
 
 
 @pytest.mark.e2e
@@ -177,7 +179,7 @@ def test_relative_reference_path_with_job_chdir(tmp_path):
 
 
 # Every error names the key as the user typed it, the value and what is allowed, in one line, and
-# comes from the schema's check before anything is built or compiled (aquajax/schema.py).
+# comes from the schema's check before anything is built or compiled (aquajax/config/schema.py).
 @pytest.mark.parametrize(
     "overrides, message",
     [
@@ -236,6 +238,7 @@ def test_each_error_names_the_key_as_typed(overrides, message):
     "override, start",
     [
         ("train.envs=2", "train.envs is not a setting; train has ['episodes', 'seeds', 'envs_per_run', "),
+        ("train.episode=2", "train.episode is not a setting; did you mean train.episodes? train has ['episodes', "),
         ("+growth.overrides.rh=1", "growth.overrides.rh is not a growth parameter; allowed: ['m', 'n', "),
         ("+grid={discretise.dw: [10, 15]}", "grid key 'discretise.dw' is not a numeric hyperparameter; allowed: "),
         ("system.kind=pond", "system.kind='pond' is unknown; allowed: ['cage', 'tank']"),

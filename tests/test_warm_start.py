@@ -5,8 +5,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import config, pipeline, train
+from aquajax import config
 from aquajax.baselines import dp, suite
+from aquajax.experiment import pipeline
+from aquajax.training import train
 
 SHORT = ["reference.last_day=85", "train.seeds=2", "train.episodes=20", "train.chunk=10"]
 
@@ -90,7 +92,7 @@ def test_a_warm_start_is_part_of_a_runs_fingerprint():
 
 
 def test_a_study_pads_warm_tables_to_its_largest_grid():
-    from aquajax import study
+    from aquajax.experiment import study
 
     q0 = jnp.arange(24.0).reshape(2, 3, 4)
     padded = study._padded_tables(q0, 5)

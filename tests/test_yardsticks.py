@@ -5,8 +5,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aquajax import config, env, forcing, growth, reference, robustness
+from aquajax import config
 from aquajax.baselines import farm, feedback, inverse, suite
+from aquajax.experiment import robustness
+from aquajax.sim import env, forcing, growth, reference
 
 P = growth.preset("thailand")
 SHORT = reference.thailand(1, 31)  # 30 decision days
@@ -145,8 +147,9 @@ def test_bad_yardstick_options(override, match):
 
 
 def test_suite_checks_the_yardstick_options_itself():
-    for options, match in ((suite.Options(weigh_every=0), "baseline_options.weigh_every=0 must be an integer >= 1"),
-                           (suite.Options(feedback_gains=()), "feedback_gains=\\[\\] must be a non-empty"),
+    for options, match in ((suite.Options(weigh_every=0), "baseline_options.weigh_every=0 is out of range; allowed: "
+                                                          "a whole number >= 1 steps"),
+                           (suite.Options(feedback_gains=()), "feedback_gains=\\[\\] is out of range; allowed: a non-"),
                            (suite.Options(feedback_scale_range=(0.0, 1.0)), "feedback_scale_range"),
                            (suite.Options(feedback_factor_max=float("nan")), "feedback_factor_max=nan")):
         with pytest.raises(ValueError, match=match):

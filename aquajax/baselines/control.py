@@ -31,8 +31,9 @@ import numpy as np
 import optax
 import optax.tree_utils as otu
 
-from aquajax import env, evaluate, growth
-from aquajax.evaluate import Rollout
+from aquajax.evaluation import evaluate
+from aquajax.evaluation.evaluate import Rollout
+from aquajax.sim import env, growth
 
 Array = jax.Array
 
@@ -172,19 +173,19 @@ def _logit(x: Array, lo: Array, hi: Array) -> Array:
 def tracking_guess(params: env.EnvParams, config: env.EnvConfig) -> Array:
     """Logits (H, 2) of the schedule that would put the fish on the reference every day: from
     w^d_t, the feeding level whose Euler step reaches w^d_{t+1} (within bounds), at the
-    temperature nearest Topt. The oracle starts from it."""
+    temperature nearest the model's optimum. The oracle starts from it."""
     g = params.growth
     t = jnp.arange(config.horizon)
     w, target = params.w_ref[t], params.w_ref[jnp.minimum(t + 1, params.w_ref.shape[0] - 1)]
     state = env.EnvState(w=w, t=t, feed=jnp.zeros_like(w))
     if config.system == "tank":
-        T = jnp.clip(g.Topt, params.temperatures[0], params.temperatures[-1]) * jnp.ones_like(w)
+        T = jnp.clip(growth.optimal_temperature(g), params.temperatures[0], params.temperatures[-1]) * jnp.ones_like(w)
     else:
         T = env.exogenous_temperature(state, params)
     DO, UIA = env.water(state, params)
-    gain_per_f = growth.psi(1.0, T, DO, g) * growth.v(UIA, g) * w**g.m
+    gain_per_f, loss = growth.affine_rate(w, T, DO, UIA, g)
     f_lo, f_hi = params.feed_levels[0], params.feed_levels[-1]
-    needed = target - w + params.step_days * growth.k(T, g) * w**g.n
+    needed = target - w + params.step_days * loss
     safe = jnp.where(gain_per_f > 0, gain_per_f, 1.0)
     f = jnp.where(gain_per_f > 0, needed / (params.step_days * safe), f_lo)  # no growth possible: feed least
     z_f = _logit(jnp.clip(f, f_lo, f_hi), f_lo, f_hi)

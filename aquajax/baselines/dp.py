@@ -40,9 +40,11 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from aquajax import discretise, env, evaluate
-from aquajax.discretise import Discretiser
-from aquajax.evaluate import Rollout
+from aquajax.evaluation import evaluate
+from aquajax.evaluation.evaluate import Rollout
+from aquajax.sim import env
+from aquajax.tabular import discretise
+from aquajax.tabular.discretise import Discretiser
 
 Array = jax.Array
 
@@ -73,7 +75,7 @@ def table_model(
     """Sample the model at representative points of every state (see the module docstring).
 
     ``episode_end`` and ``max_steps`` are the trainer's, and the environment's episode end
-    (:func:`aquajax.env.episode_over`) decides which sampled steps are terminal: with "fixed"
+    (:func:`aquajax.sim.env.episode_over`) decides which sampled steps are terminal: with "fixed"
     the step into the end of the culture period; with "last_bins" the harvest on the grid's
     last time and weight bin, and the ``max_steps`` cap (a finite horizon: no value beyond it).
     """
@@ -224,6 +226,11 @@ def fine_action(solution: FineSolution, state: env.EnvState, params: env.EnvPara
     w_next, r, _ = all_actions(state.w, state.t, params, config)
     v_next = jnp.interp(w_next, solution.w_grid, solution.value[state.t + 1])
     return jnp.argmax(r + v_next).astype(jnp.int32)
+
+
+def fine_rule(solution: FineSolution, params: env.EnvParams, config: env.EnvConfig):
+    """decide(state) -> (f, T): the controls of :func:`fine_action`'s action on ``params``."""
+    return lambda state: env.controls(fine_action(solution, state, params, config), state, params, config)
 
 
 def fine_rollout(solution: FineSolution, params: env.EnvParams, config: env.EnvConfig,

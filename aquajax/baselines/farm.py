@@ -28,8 +28,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import env, evaluate, growth
-from aquajax.evaluate import Rollout
+from aquajax.evaluation import evaluate
+from aquajax.evaluation.evaluate import Rollout
+from aquajax.sim import env, growth
 
 Array = jax.Array
 
@@ -55,8 +56,9 @@ def check_table(upper_g, percent) -> tuple[np.ndarray, np.ndarray]:
 
 
 def tank_temperature(params: env.EnvParams, temperature: float | None = None) -> Array:
-    """The constant temperature of the farm baselines: ``temperature`` or Topt, within the tank's range."""
-    target = params.growth.Topt if temperature is None else temperature
+    """The constant temperature of the farm baselines: ``temperature`` or the model's optimum, within
+    the tank's range."""
+    target = growth.optimal_temperature(params.growth) if temperature is None else temperature
     return jnp.clip(target, params.temperatures[0], params.temperatures[-1])
 
 
@@ -67,13 +69,13 @@ def chart_rate(w: Array, upper_g: Array, percent: Array) -> Array:
 
 def table_level(w: Array, upper_g: Array, percent: Array, params: env.EnvParams) -> Array:
     """Feeding level the table prescribes at weight ``w`` (g)."""
-    f = chart_rate(w, upper_g, percent) / (100.0 * params.growth.ration_max)
+    f = chart_rate(w, upper_g, percent) / (100.0 * growth.max_ration(w, params.growth))
     return jnp.clip(f, params.feed_levels[0], params.feed_levels[-1])
 
 
 def ration_level(ration: Array, w: Array, params: env.EnvParams) -> Array:
     """The feeding level at which fish of weight ``w`` (g) eat ``ration`` (g per fish per day):
-    ration / (ration_max w), the inverse of :func:`aquajax.growth.daily_ration`, clipped to the
+    ration / (the maximal ration), the inverse of :func:`aquajax.sim.growth.daily_ration`, clipped to the
     feeding grid's range."""
     f = ration / growth.daily_ration(w, 1.0, params.growth)
     return jnp.clip(f, params.feed_levels[0], params.feed_levels[-1])

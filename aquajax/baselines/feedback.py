@@ -44,9 +44,10 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from aquajax import env, evaluate, metrics
 from aquajax.baselines import farm
-from aquajax.evaluate import Rollout
+from aquajax.evaluation import evaluate, metrics
+from aquajax.evaluation.evaluate import Rollout
+from aquajax.sim import env
 
 Array = jax.Array
 

@@ -2,7 +2,7 @@
 
 Every step t, from the weight w measured that day (the plant's), the nominal
 model predicts the next weight under a candidate control by the environment's
-own step (:func:`aquajax.env.apply_controls`: its integrator, sub-steps,
+own step (:func:`aquajax.sim.env.apply_controls`: its integrator, sub-steps,
 ``step_days`` and that day's water), and the policy applies the control whose
 prediction lands on the reference's next weight w_ref(t + 1):
 
@@ -29,9 +29,11 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from aquajax import env, evaluate
 from aquajax.baselines import farm
-from aquajax.evaluate import Rollout
+from aquajax.evaluation import evaluate
+from aquajax.evaluation.evaluate import Rollout
+from aquajax.sim import env
+from aquajax.tabular.discretise import Discretiser
 
 Array = jax.Array
 
@@ -52,6 +54,21 @@ def grid_action(state: env.EnvState, params: env.EnvParams, config: env.EnvConfi
 
     w_next = jax.vmap(predicted)(jnp.arange(config.n_actions, dtype=jnp.int32))
     return jnp.argmin(jnp.abs(w_next - _next_reference(state.t, params))).astype(jnp.int32)
+
+
+def state_actions(params: env.EnvParams, config: env.EnvConfig, grid: Discretiser) -> Array:
+    """:func:`grid_action` of every state (S,) of a table's grid, int32: from the middle weight of
+    its weight bin on the first step of its time bin (the last decision step at most). What a
+    table deploys where training never went under ``evaluate.unvisited=model``
+    (:mod:`aquajax.tabular.policy`)."""
+    t = jnp.minimum(jnp.arange(grid.n_tbins, dtype=jnp.int32) * grid.dt, config.horizon - 1)
+    w = grid.w_min + (jnp.arange(grid.n_wbins, dtype=jnp.float32) + 0.5) * grid.dw
+    t, w = jnp.repeat(t, grid.n_wbins), jnp.tile(w, grid.n_tbins)  # state t_bin * n_wbins + w_bin
+
+    def one(w, t):
+        return grid_action(env.EnvState(w=w, t=t, feed=jnp.float32(0.0)), params, config)
+
+    return jax.vmap(one)(w, t)
 
 
 def continuous_level(state: env.EnvState, T: Array, params: env.EnvParams, config: env.EnvConfig) -> Array:

@@ -5,7 +5,7 @@
 ``env_params`` leaves carry a leading point axis P (one entry per grid point:
 its reward, lambda and growth coefficients); each baseline is one ``vmap``
 over it and one compilation. Every result holds the rollout, its metrics
-(:data:`aquajax.metrics.METRICS`), the objective (the undiscounted sum of the
+(:data:`aquajax.evaluation.metrics.METRICS`), the objective (the undiscounted sum of the
 training reward along the rollout) and the wall time, compilation included.
 """
 
@@ -18,9 +18,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import env, evaluate, metrics
 from aquajax.baselines import control, dp, farm, feedback, inverse
-from aquajax.discretise import Discretiser
+from aquajax.evaluation import evaluate, metrics
+from aquajax.ranges import Rule, above, at_least
+from aquajax.sim import env
+from aquajax.tabular.discretise import Discretiser
 
 NAMES = ("oracle", "mpc", "dp", "table_search", "dp_fine", "farm_table", "constant", "feedback", "inverse",
          "inverse_continuous")
@@ -63,6 +65,32 @@ class Result(NamedTuple):
     extra: dict  # baseline-specific (P, ...) arrays: "q" (dp), "f" (constant), "scale" and "gain" (feedback), ...
 
 
+# baseline_options.<key>: the values each setting may take, written once (the schema's
+# aquajax.config.schema.BaselineOptions and check_options read them)
+OPTION_RULES = {
+    "max_iter": at_least(1), "tol": above(0), "restarts": at_least(1), "mpc_window": at_least(1, " days"),
+    "mpc_max_iter": at_least(1), "mpc_tol": above(0), "dp_weights_per_bin": at_least(1), "dp_tol": above(0),
+    "search_sweeps": at_least(1), "fine_dw": above(0, " g"),
+    "fine_range": Rule(lambda x: len(x) == 2 and 0 < x[0] < 1 < x[1], "a pair [low, high] with 0 < low < 1 < high"),
+    "weigh_every": at_least(1, " steps between weighings (days at step_days 1)"),
+    "feedback_scale_range": Rule(lambda x: len(x) == 2 and 0 < x[0] < x[1], "a pair [low, high] with 0 < low < high"),
+    "feedback_scale_points": at_least(1),
+    "feedback_gains": Rule(lambda x: len(x) >= 1 and all(np.isfinite(v) and v >= 0 for v in x),
+                           "a non-empty list of numbers >= 0"),
+    "feedback_factor_max": at_least(1),
+}
+WHOLE = ("max_iter", "restarts", "mpc_window", "mpc_max_iter", "dp_weights_per_bin", "search_sweeps", "weigh_every",
+         "feedback_scale_points")  # the settings that count something
+
+
+def option_values(options: Options) -> dict:
+    """``options`` by their ``baseline_options`` key (those of :data:`OPTION_RULES`)."""
+    solver, mpc = options.solver, options.mpc_solver
+    values = {"max_iter": solver.max_iter, "tol": solver.tol, "restarts": solver.restarts,
+              "mpc_max_iter": mpc.max_iter, "mpc_tol": mpc.tol}
+    return {key: values[key] if key in values else getattr(options, key) for key in OPTION_RULES}
+
+
 def check_options(options: Options) -> None:
     """Raise ValueError (one line) on unusable baseline settings, before compiling."""
     unknown = [n for n in options.names if n not in NAMES]
@@ -70,36 +98,16 @@ def check_options(options: Options) -> None:
         raise ValueError(f"unknown baseline(s) {unknown}; allowed: {list(NAMES)}")
     if len(set(options.names)) != len(options.names):
         raise ValueError(f"baselines={list(options.names)} lists a baseline twice")
-    for name, value in (("max_iter", options.solver.max_iter), ("mpc_max_iter", options.mpc_solver.max_iter),
-                        ("restarts", options.solver.restarts),
-                        ("mpc_window", options.mpc_window), ("dp_weights_per_bin", options.dp_weights_per_bin),
-                        ("search_sweeps", options.search_sweeps), ("weigh_every", options.weigh_every),
-                        ("feedback_scale_points", options.feedback_scale_points)):
-        if not (isinstance(value, int) and value >= 1):
-            raise ValueError(f"baseline_options.{name}={value!r} must be an integer >= 1")
-    for name, value in (("tol", options.solver.tol), ("mpc_tol", options.mpc_solver.tol),
-                        ("dp_tol", options.dp_tol), ("fine_dw", options.fine_dw)):
-        if not (np.isfinite(value) and value > 0):
-            raise ValueError(f"baseline_options.{name}={value!r} must be > 0")
-    low, high = options.fine_range
-    if not 0 < low < 1 < high:
-        raise ValueError(f"baseline_options.fine_range={list(options.fine_range)} must satisfy 0 < low < 1 < high")
+    for key, value in option_values(options).items():
+        whole = key in WHOLE
+        shown = list(value) if isinstance(value, tuple) else value
+        if whole and not (isinstance(value, int) and not isinstance(value, bool)):
+            raise ValueError(f"baseline_options.{key}={shown!r} must be a whole number")
+        numbers = np.atleast_1d(np.asarray(value, float))
+        if not (np.all(np.isfinite(numbers)) and OPTION_RULES[key].ok(value)):
+            raise ValueError(f"baseline_options.{key}={shown!r} is out of range; allowed: "
+                             f"{'a whole number ' if whole else ''}{OPTION_RULES[key].allowed}")
     farm.check_table(options.farm_upper_g, options.farm_percent)
-    _check_feedback(options)
-
-
-def _check_feedback(options: Options) -> None:
-    """The feedback search's settings (see :func:`check_options`)."""
-    low, high = options.feedback_scale_range
-    if not 0 < low < high:
-        raise ValueError(f"baseline_options.feedback_scale_range={list(options.feedback_scale_range)} must "
-                         f"satisfy 0 < low < high")
-    gains = np.asarray(options.feedback_gains, float)
-    if gains.ndim != 1 or gains.size < 1 or not np.all(np.isfinite(gains) & (gains >= 0)):
-        raise ValueError(f"baseline_options.feedback_gains={list(options.feedback_gains)} must be a non-empty "
-                         f"list of numbers >= 0")
-    if not (np.isfinite(options.feedback_factor_max) and options.feedback_factor_max >= 1):
-        raise ValueError(f"baseline_options.feedback_factor_max={options.feedback_factor_max!r} must be >= 1")
 
 
 def _timed(fn, *args):
@@ -179,6 +187,11 @@ def _dp_fine(o: Options, pb: Problem) -> Result:
 
     (rollout, value), s = _per_point(fine, pb.env_params)
     return _result(rollout, s, value=value, w_grid=np.asarray(w_grid))
+
+
+def fine_solution(result: Result, point: int = 0) -> dp.FineSolution:
+    """The fine DP's solution of one point of its :class:`Result` (``dp_fine``)."""
+    return dp.FineSolution(w_grid=jnp.asarray(result.extra["w_grid"]), value=jnp.asarray(result.extra["value"][point]))
 
 
 def _farm_table(o: Options, pb: Problem) -> Result:

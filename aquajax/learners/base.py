@@ -2,7 +2,7 @@
 
 A learner is data plus pure functions, like an optax ``GradientTransformation``: a
 :class:`Learner` of ``init``, ``start``, ``act``, ``update`` and ``greedy``, built for one
-:class:`Shape`. The trainer (:mod:`aquajax.train`) steps the environments and calls them; it
+:class:`Shape`. The trainer (:mod:`aquajax.training.train`) steps the environments and calls them; it
 never reads a table itself. Every array is batched over a **batch of R runs**, each with its
 own table, and E envs per run (leading axes (E, R)); hyperparameters are :class:`AgentParams`
 with leaves (R,).
@@ -17,7 +17,7 @@ with leaves (R,).
 Conventions the trainer and the runner rely on:
 
 - every leaf of a learner's state has the run axis second (per-state arrays (S, R, ...));
-  its field ``q`` (S, R, A) holds the values the greedy policy reads (:mod:`aquajax.table`
+  its field ``q`` (S, R, A) holds the values the greedy policy reads (:mod:`aquajax.tabular.table`
   layout); a run's entries hold nothing that depends on its place in the batch (no flat
   position of the batch's table: the runner splits, pads and joins runs between chunks);
 - a ``cursor`` is what the learner keeps about the envs' current states within an episode
@@ -31,19 +31,23 @@ defaults that are Q-learning's, so a learner that needs neither sets neither):
 
 - ``draws``: uniform draws of its own per env step (double Q-learning's coin, Dyna-Q's
   planned pairs). The trainer draws them only when ``draws`` > 0, from a fold of each run's key
-  that the exploration draws never use (:func:`aquajax.train.learner_draws`), so a learner with
+  that the exploration draws never use (:func:`aquajax.training.train.learner_draws`), so a learner with
   draws leaves the exploration of every run as Q-learning's; they reach ``update`` as
   ``Transition.u`` (E, R, draws), else None.
 - ``writes_once``: with one env per run, ``update`` changes one table row per run and returns
   :class:`Written`. A learner that writes several rows a step (eligibility traces, planning)
   sets False and returns None: the trainer then compares the whole greedy table after every
-  episode (:func:`aquajax.train.stop_memory`), which counts the same changes.
+  episode (:func:`aquajax.training.train.stop_memory`), which counts the same changes.
 
 ``Transition.p_greedy`` (R,) is the probability that this episode's epsilon-greedy policy acts
-greedily (expected SARSA's expectation). Learner settings (the ``learner.*`` keys) reach a
-learner two ways: static ones (buffer sizes, planning steps) as keyword arguments of its
-module's ``make(shape, **options)`` (``TrainStatic.learner_options``), numeric per-run ones as
-fields of :class:`AgentParams` (a ``grid`` may vary them); its module's ``SETTINGS`` names both.
+greedily (expected SARSA's expectation).
+
+A learner's own settings (the ``learner.<name>`` keys) are its module's ``SETTINGS``, a dict of
+:class:`Setting`: the only place their defaults and ranges are written; the schema, the checks
+and the console read them from there. They reach the learner two ways: static ones (buffer
+sizes, planning steps) as keyword arguments of its module's ``make(shape, **options)``
+(``TrainStatic.learner_options``), per-run numbers (``Setting.per_run``) as the leaves of
+``AgentParams.learner`` (a ``grid`` may vary them).
 The pieces several learners share (epsilon-greedy acting on the cursor's greedy actions, the
 greedy actions after a step's writes) are at the end of this module.
 """
@@ -57,7 +61,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from aquajax import kernels, qlearning, table
+from aquajax.ranges import Rule, above, at_least, within
+from aquajax.tabular import kernels, qlearning, table
 
 Array = jax.Array
 
@@ -70,6 +75,15 @@ class Shape(NamedTuple):
     n_envs: int = 1  # envs E feeding one run's table (1: the paper's sequential algorithm)
 
 
+class Setting(NamedTuple):
+    """One ``learner.<name>`` setting of a learner, as its module's ``SETTINGS`` declares it."""
+
+    default: Any  # its value unless set (bool, int, float or str: also its type)
+    rule: Rule | None = None  # the range of a number (:mod:`aquajax.ranges`)
+    choices: tuple[str, ...] | None = None  # the names a string may take
+    per_run: bool = False  # a number per run (a leaf of AgentParams.learner; a grid may vary it), else static
+
+
 class AgentParams(NamedTuple):
     """Numeric learning hyperparameters (pytree leaves; one value per run)."""
 
@@ -80,7 +94,7 @@ class AgentParams(NamedTuple):
     q_init: Array  # initial value of every table entry
     q_init_max_feed: Array  # added to the initial value of the largest-feeding actions
     stop_patience: Array  # unchanged-policy episodes that stop a run (whole number; 0 disables)
-    trace_decay: Array = 0.0  # lambda of q_lambda's traces (learner.trace_decay), in [0, 1]; unused by others
+    learner: dict = {}  # the learner's per-run settings by name (Setting.per_run), e.g. q_lambda's trace_decay
 
 
 class Transition(NamedTuple):
@@ -106,7 +120,7 @@ class Written(NamedTuple):
 class Learner(NamedTuple):
     """A tabular learner: pure functions over a batch of runs (see the module docstring)."""
 
-    init: Callable[[Array], Any]  # initial tables q0 (S, R, A) (aquajax.train.initial_tables) -> state
+    init: Callable[[Array], Any]  # initial tables q0 (S, R, A) (aquajax.training.train.initial_tables) -> state
     start: Callable[[Any, Array], Any]  # (state, s0 (E, R)) -> cursor
     act: Callable[[Any, Any, Array, Array], Array]  # (state, cursor, u (E, R), p_greedy (R,)) -> a (E, R)
     update: Callable[..., tuple[Any, Any, Written | None]]  # (state, cursor, Transition, agent, learn)
@@ -115,29 +129,33 @@ class Learner(NamedTuple):
     writes_once: bool = True  # one env per run: update writes one row per run and returns Written
 
 
-ALLOWED = {"alpha": "(0, 1]", "gamma": "[0, 1]", "eps0": "[0, 1]", "t_eps": "> 0",
-           "q_init": "finite", "q_init_max_feed": "finite", "stop_patience": "a whole number >= 0",
-           "trace_decay": "[0, 1]"}
-_OK = {
-    "alpha": lambda x: 0 < x <= 1,
-    "gamma": lambda x: 0 <= x <= 1,
-    "eps0": lambda x: 0 <= x <= 1,
-    "t_eps": lambda x: x > 0,
-    "q_init": np.isfinite,
-    "q_init_max_feed": np.isfinite,
-    "stop_patience": lambda x: x >= 0 and float(x).is_integer(),
-    "trace_decay": lambda x: 0 <= x <= 1,
+# The agent.* hyperparameters' ranges: the schema's (aquajax.config.schema.AgentConfig) and
+# check_params', written once. stop_patience is a whole number (train.stop_patience).
+AGENT_RULES = {
+    "alpha": within(0, 1, "(]"),
+    "gamma": within(0, 1),
+    "eps0": within(0, 1),
+    "t_eps": above(0, " episodes"),
+    "q_init": Rule(np.isfinite, "finite"),
+    "q_init_max_feed": Rule(np.isfinite, "finite"),
+    "stop_patience": at_least(0, " (0 = never stop)"),
 }
-KEYS = {"trace_decay": "learner.trace_decay"}  # the key a user sets, where it is not agent.<field>
 
 
-def check_params(agent: AgentParams) -> None:
-    """Raise ValueError (one line, naming the key and the value) on out-of-range hyperparameters."""
-    for name, ok in _OK.items():
-        for value in np.atleast_1d(np.asarray(getattr(agent, name), float)):
-            if not (np.isfinite(value) and ok(value)):
-                key = KEYS.get(name, f"agent.{name}")
-                raise ValueError(f"{key}={value} is out of range; allowed: {ALLOWED[name]}")
+def check_params(agent: AgentParams, settings: dict[str, Setting] | None = None) -> None:
+    """Raise ValueError (one line, naming the key and the value) on out-of-range hyperparameters
+    (:data:`AGENT_RULES`); ``settings``: the learner's declaration, whose rules its per-run leaves keep."""
+    checks = [(f"agent.{name}", getattr(agent, name), rule) for name, rule in AGENT_RULES.items()]
+    for name, value in agent.learner.items():
+        rule = (settings or {}).get(name, Setting(0.0)).rule
+        if rule is not None:
+            checks.append((f"learner.{name}", value, rule))
+    for key, values, rule in checks:
+        for value in np.atleast_1d(np.asarray(values, float)):
+            whole = key == "agent.stop_patience"
+            if not (np.isfinite(value) and rule.ok(value)) or (whole and not value.is_integer()):
+                raise ValueError(f"{key}={value} is out of range; allowed: {'a whole number ' if whole else ''}"
+                                 f"{rule.allowed}")
 
 
 # ----------------------------------------------------------------------------- shared pieces
@@ -160,7 +178,7 @@ def greedy_cursor(q: Array, s0: Array, n_actions: int, n_envs: int) -> GreedyCur
 def epsilon_greedy_act(shape: Shape) -> Callable[[Any, Any, Array, Array], Array]:
     """``act`` for a learner whose cursor keeps ``greedy`` (E, R), the greedy action of each env's
     current state: explore with probability 1 - ``p_greedy`` (R,) from the draws ``u`` (E, R)
-    (:func:`aquajax.qlearning.explore_or`), else act greedily; (E, R) int32."""
+    (:func:`aquajax.tabular.qlearning.explore_or`), else act greedily; (E, R) int32."""
     once = kernels.once_per_step(shape.n_envs)
 
     def act(state, cursor, u: Array, p_greedy: Array) -> Array:

@@ -15,7 +15,7 @@ Both tables start at the initial table.
 - **One env per run**: one entry of one table, and so one row of ``q``, changes per step: the
   learner returns :class:`~aquajax.learners.base.Written` for the incremental stopping rule.
 - **Several envs per run**: each env tosses its own coin; the envs writing one entry of one table
-  move it by the mean of their steps (:func:`aquajax.table.scatter_mean`).
+  move it by the mean of their steps (:func:`aquajax.tabular.table.scatter_mean`).
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from aquajax import kernels, qlearning, table
 from aquajax.learners.base import (
     AgentParams,
     Learner,
@@ -36,9 +35,11 @@ from aquajax.learners.base import (
     greedy_cursor,
 )
 from aquajax.learners.base import GreedyCursor as Cursor
+from aquajax.tabular import kernels, qlearning, table
 
 Array = jax.Array
-SETTINGS = ()  # no learner.* settings: the agent.* hyperparameters, and the coin
+LABEL = "double Q"  # its name on the console and in reports
+SETTINGS: dict = {}  # no learner.* settings: the agent.* hyperparameters, and the coin
 
 
 class Tables(NamedTuple):

@@ -31,10 +31,10 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from aquajax import kernels, qlearning, table
 from aquajax.learners.base import (
     AgentParams,
     Learner,
+    Setting,
     Shape,
     Transition,
     epsilon_greedy_act,
@@ -42,9 +42,12 @@ from aquajax.learners.base import (
     greedy_cursor,
 )
 from aquajax.learners.base import GreedyCursor as Cursor
+from aquajax.ranges import at_least
+from aquajax.tabular import kernels, qlearning, table
 
 Array = jax.Array
-SETTINGS = ("planning_steps",)  # learner.planning_steps: static
+LABEL = "Dyna-Q"  # its name on the console and in reports
+SETTINGS = {"planning_steps": Setting(5, at_least(0, " (planning updates per env step)"))}  # static; 0: Q-learning
 
 
 class Model(NamedTuple):
@@ -56,10 +59,8 @@ class Model(NamedTuple):
     seen: Array  # (1, R), int32, how many pairs each run has seen
 
 
-def make(shape: Shape, planning_steps: int = 5) -> Learner:
+def make(shape: Shape, planning_steps: int) -> Learner:
     """Dyna-Q for ``shape`` with ``planning_steps`` planning updates per env step."""
-    if not (isinstance(planning_steps, int) and planning_steps >= 0):
-        raise ValueError(f"learner.planning_steps={planning_steps!r} is out of range; allowed: a whole number >= 0")
     n_actions, n_envs = shape.n_actions, shape.n_envs
 
     def init(q: Array) -> Model:

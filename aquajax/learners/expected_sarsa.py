@@ -15,7 +15,7 @@ replaces SARSA's sampled next action, so the target has no variance from the nex
 - **One env per run**: one write per run; the learner returns
   :class:`~aquajax.learners.base.Written` for the incremental stopping rule.
 - **Several envs per run**: an entry visited by k envs moves by alpha times the mean of their k TD
-  errors (:func:`aquajax.table.scatter_mean`), as Q-learning's.
+  errors (:func:`aquajax.tabular.table.scatter_mean`), as Q-learning's.
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from typing import NamedTuple
 
 import jax
 
-from aquajax import kernels, qlearning, table
 from aquajax.learners.base import (
     AgentParams,
     Learner,
@@ -35,9 +34,11 @@ from aquajax.learners.base import (
     greedy_cursor,
 )
 from aquajax.learners.base import GreedyCursor as Cursor
+from aquajax.tabular import kernels, qlearning, table
 
 Array = jax.Array
-SETTINGS = ()  # no learner.* settings: the agent.* hyperparameters, whose eps0 and t_eps set p
+LABEL = "expected SARSA"  # its name on the console and in reports
+SETTINGS: dict = {}  # no learner.* settings: the agent.* hyperparameters, whose eps0 and t_eps set p
 
 
 class Tables(NamedTuple):

@@ -11,7 +11,7 @@ and before the step every trace is cut (set to 0) if its action was exploratory:
 the table it was chosen from, i.e. its value below its state's maximum (an explored action that
 ties the maximum counts as greedy). So a trace only credits steps of the greedy policy, whose
 return Q-learning's target estimates. The decay is the step's discount (0 after a terminal step)
-times lambda = ``learner.trace_decay`` (``AgentParams.trace_decay``, one value per run, in [0, 1];
+times lambda = ``learner.trace_decay`` (``AgentParams.learner["trace_decay"]``, one value per run, in [0, 1];
 a ``grid`` may vary it). Lambda 0 is one-step Q-learning, bit for bit.
 
 **Bounded traces.** Traces over the whole table would cost a pass over it every step. Here each
@@ -24,7 +24,7 @@ drop at most 0.8^32 = 8e-4 (gamma <= 1); a step costs a scatter of K entries per
 are the cursor's: traces start empty every episode, and the learner's state is the table alone.
 
 **Several envs per run**: each env keeps its own traces; an entry traced by k envs moves by alpha
-times the mean of their k ``delta * e`` (:func:`aquajax.table.scatter_mean`), so lambda 0 is
+times the mean of their k ``delta * e`` (:func:`aquajax.tabular.table.scatter_mean`), so lambda 0 is
 Q-learning's averaged update.
 """
 
@@ -35,12 +35,30 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from aquajax import kernels, qlearning, table
-from aquajax.learners.base import AgentParams, Learner, Shape, Transition, epsilon_greedy_act, greedy_after
+from aquajax.learners.base import AgentParams, Learner, Setting, Shape, Transition, epsilon_greedy_act, greedy_after
+from aquajax.ranges import at_least, within
+from aquajax.tabular import kernels, qlearning, table
 
 Array = jax.Array
 TRACES = ("accumulating", "replacing")
-SETTINGS = ("trace_decay", "traces", "trace_length")  # learner.*: lambda per run; the two static ones
+LABEL = "Q(lambda)"  # its name on the console and in reports
+SETTINGS = {  # learner.*: lambda, one value per run; the traces' kind and length, static
+    "trace_decay": Setting(0.8, within(0, 1), per_run=True),  # 0: one-step Q-learning, bit for bit
+    "traces": Setting("replacing", choices=TRACES),  # a revisit sets the trace to 1, or adds 1
+    "trace_length": Setting(32, at_least(1, " (steps a trace keeps)")),  # drops at most 0.8^32 = 8e-4
+}
+DROPPED_WARNING = 0.01  # a trace the ring buffer drops above this ((gamma lambda)^K) is warned of
+
+
+def warnings(settings: dict, gamma: float) -> list[str]:
+    """Where the ring buffer drops traces above 1 %: (gamma lambda)^K at the largest ``gamma``
+    and lambda (``settings``' per-run values are the largest of the run's grid)."""
+    decay, length = settings["trace_decay"], settings["trace_length"]
+    dropped = (gamma * decay) ** length
+    if dropped <= DROPPED_WARNING:
+        return []
+    return [f"learner.trace_length={length} drops traces up to (gamma lambda)^K = {dropped:.2g} "
+            f"(gamma {gamma:g}, lambda {decay:g}); a longer trace keeps them"]
 
 
 class Tables(NamedTuple):
@@ -55,7 +73,7 @@ class Cursor(NamedTuple):
     scratch: Array  # (S * R * A,) all-zero scratch of table.scatter_mean (several envs), else (0,)
 
 
-def make(shape: Shape, traces: str = "replacing", trace_length: int = 32) -> Learner:
+def make(shape: Shape, traces: str, trace_length: int) -> Learner:
     """Q(lambda) for ``shape`` with ``traces`` (:data:`TRACES`) of the last ``trace_length`` steps."""
     if traces not in TRACES:
         raise ValueError(f"learner.traces={traces!r} is unknown; allowed: {list(TRACES)}")
@@ -85,7 +103,7 @@ def make(shape: Shape, traces: str = "replacing", trace_length: int = 32) -> Lea
         q, scratch = table.move_entries(q, cursor.scratch, pair, q_old, agent.alpha, delta * trace,
                                         learn & (trace > 0), n_envs)
         greedy_next, _ = greedy_after(q, tr, n_actions)
-        cursor = Cursor(greedy=greedy_next, pair=pair, trace=trace * (tr.discount * agent.trace_decay),
+        cursor = Cursor(greedy=greedy_next, pair=pair, trace=trace * (tr.discount * agent.learner["trace_decay"]),
                         slot=(cursor.slot + 1) % length, scratch=scratch)
         return Tables(q=q.reshape(state.q.shape)), cursor, None
 

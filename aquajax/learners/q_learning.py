@@ -3,9 +3,9 @@
     Q(s, a) <- Q(s, a) + alpha [r + discount * max_a' Q(s', a') - Q(s, a)]
 
 with epsilon-greedy exploration from one uniform draw per decision
-(:func:`aquajax.learners.base.epsilon_greedy_act`). Built from :mod:`aquajax.qlearning`'s
-one-transition pieces (:func:`~aquajax.qlearning.td_target`,
-:func:`~aquajax.qlearning.toward`) on the batch layout of :mod:`aquajax.table`.
+(:func:`aquajax.learners.base.epsilon_greedy_act`). Built from :mod:`aquajax.tabular.qlearning`'s
+one-transition pieces (:func:`~aquajax.tabular.qlearning.td_target`,
+:func:`~aquajax.tabular.qlearning.toward`) on the batch layout of :mod:`aquajax.tabular.table`.
 
 - **One env per run** (the paper's sequential algorithm): the state also keeps each run's
   greedy table (S, R), the greedy action of every state, exact because a step rescans the
@@ -15,7 +15,7 @@ one-transition pieces (:func:`~aquajax.qlearning.td_target`,
   7.3e6 env-steps/s against 5.5e6 with the next state's row read and reduced.)
 - **Several envs per run**: all envs act on the same table; the step's update to an entry
   (s, a) visited by k envs is alpha times the mean of their k TD errors, all computed from
-  the table before the step (:func:`aquajax.table.scatter_mean`, whose scratch table lives in
+  the table before the step (:func:`aquajax.tabular.table.scatter_mean`, whose scratch table lives in
   the cursor). With one env this is exactly the sequential update.
 """
 
@@ -26,11 +26,12 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from aquajax import kernels, qlearning, table
 from aquajax.learners.base import AgentParams, Learner, Shape, Transition, Written, epsilon_greedy_act
+from aquajax.tabular import kernels, qlearning, table
 
 Array = jax.Array
-SETTINGS = ()  # no learner.* settings: its hyperparameters are the agent.* keys
+LABEL = "Q-learning"  # its name on the console and in reports
+SETTINGS: dict = {}  # no learner.* settings: its hyperparameters are the agent.* keys
 
 
 class Sequential(NamedTuple):

@@ -1,7 +1,7 @@
 # Every disturbance at once, each as in its own scenario file: temperature offset + AR(1) noise
 # (degC, cages only), low-oxygen and high-ammonia episodes (mg/l, days), 10 % h and kmin, 20 %
 # stocking weight (relative sds, dimensionless). Kinds draw independently of each other.
-# Keys are the fields of aquajax.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
+# Keys are the fields of aquajax.sim.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
 name: all
 temperature_offset_sd: 0.5   # degC
 temperature_ar1_sd: 0.5      # degC

@@ -1,7 +1,7 @@
 # High-ammonia episodes (cages and tanks): a Poisson number of episodes per culture period, each
 # on a uniform start day for a fixed number of days, un-ionised ammonia UIA (mg/l) uniform in
 # [uia_low, uia_high] during it. 0.06 mg/l is UIAcrit (v = 1); 0.7 mg/l halves growth (v ~ 0.52).
-# Keys are the fields of aquajax.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
+# Keys are the fields of aquajax.sim.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
 name: ammonia
 temperature_offset_sd: 0.0
 temperature_ar1_sd: 0.0

@@ -1,7 +1,7 @@
 # Fish that differ from the calibrated model: per cage, the food-consumption coefficient h and
 # the fasting-catabolism coefficient kmin are multiplied by mean-1 lognormal factors
 # exp(s z - s^2/2) (dimensionless; s is the sd of the factor's log, ~ its relative sd).
-# Keys are the fields of aquajax.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
+# Keys are the fields of aquajax.sim.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
 name: coefficients
 temperature_offset_sd: 0.0
 temperature_ar1_sd: 0.0

@@ -1,6 +1,6 @@
 # No disturbance: every cage or tank sees the nominal model (forcing, Table 2 coefficients,
 # stocking at the reference's first weight). Units: degC, days, mg/l; relative sds dimensionless.
-# Keys are the fields of aquajax.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
+# Keys are the fields of aquajax.sim.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
 name: none
 temperature_offset_sd: 0.0   # degC, sd of a per-cage constant offset (cages only)
 temperature_ar1_sd: 0.0      # degC, stationary sd of daily AR(1) noise (cages only)

@@ -1,7 +1,7 @@
 # Low-oxygen episodes (cages and tanks): a Poisson number of episodes per culture period, each
 # on a uniform start day for a fixed number of days, DO (mg/l) uniform in [do_low, do_high]
 # during it. [0.3, 1.0] mg/l spans DOmin..DOcrit of the presets: growth slows (sigma in [0, 1]).
-# Keys are the fields of aquajax.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
+# Keys are the fields of aquajax.sim.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
 name: oxygen
 temperature_offset_sd: 0.0
 temperature_ar1_sd: 0.0

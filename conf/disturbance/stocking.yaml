@@ -1,7 +1,7 @@
 # Stocking weight (g) of each cage: the reference's first weight times a mean-1 lognormal
 # factor exp(s z - s^2/2) (s dimensionless, ~ the relative sd), floored at the preset's w_floor.
 # The reference itself stays nominal: it is the target.
-# Keys are the fields of aquajax.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
+# Keys are the fields of aquajax.sim.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
 name: stocking
 temperature_offset_sd: 0.0
 temperature_ar1_sd: 0.0

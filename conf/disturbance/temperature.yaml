@@ -3,7 +3,7 @@
 # the growth preset's [Tmin, Tmax] (thailand: [27.64, 31.76] C, i.e. 29.7 +- 2.06 C).
 # Seasonal swing: off by default; e.g. seasonal_amplitude: 1.5 turns on a 365-day cosine of
 # 1.5 C amplitude peaking on culture day seasonal_phase_day (negative: drawn uniformly per cage).
-# Keys are the fields of aquajax.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
+# Keys are the fields of aquajax.sim.disturbance.Scenario; a zero sd, amplitude or event rate switches that kind off.
 name: temperature
 temperature_offset_sd: 0.5   # degC, sd of a per-cage constant offset
 temperature_ar1_sd: 0.5      # degC, stationary sd of the daily AR(1) noise

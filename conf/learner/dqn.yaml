@@ -1,4 +1,4 @@
-# DQN (double DQN) from rejax (the [deeprl] extra), trained by aquajax/deeprun.py on the table's action grid;
+# DQN (double DQN) from rejax (the [deeprl] extra), trained by aquajax/experiment/deeprun.py on the table's action grid;
 # judged by its greedy Q action. rejax fixes its Q network at two hidden layers of 64 (agent_kwargs sets the
 # activation only). agent.* and train.* but train.seeds, train.disturbance and train.disturbance_seed are the
 # tabular trainer's, not read here.

@@ -1,4 +1,4 @@
-# PPO from rejax (the [deeprl] extra: pip install -e '.[deeprl]'), trained by aquajax/deeprun.py: every
+# PPO from rejax (the [deeprl] extra: pip install -e '.[deeprl]'), trained by aquajax/experiment/deeprun.py: every
 # seed in one jitted vmap, in chunks; judged by its deterministic policy (the Gaussian's mean, or the most
 # probable grid action) with the metrics and baselines of a table. agent.* and train.* but train.seeds,
 # train.disturbance and train.disturbance_seed are the tabular trainer's, not read here.

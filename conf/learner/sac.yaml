@@ -1,4 +1,4 @@
-# SAC from rejax (the [deeprl] extra), trained by aquajax/deeprun.py with a continuous feeding level (and tank
+# SAC from rejax (the [deeprl] extra), trained by aquajax/experiment/deeprun.py with a continuous feeding level (and tank
 # temperature); judged by its squashed Gaussian's mean. agent.* and train.* but train.seeds, train.disturbance
 # and train.disturbance_seed are the tabular trainer's, not read here.
 name: sac

@@ -1,0 +1,90 @@
+"""Every policy on every versioned task: ``aquajax-leaderboard``.
+
+    aquajax-leaderboard [tasks=cage,farm_weekly] [policies=q_lambda,inverse] [out=leaderboard] [seeds=4]
+
+The tasks are ``conf/task/*.yaml`` (:mod:`aquajax.experiment.tasks`: each with a version); the
+policies each tabular learner, its tables inside the shield (``<learner>+shield``) and the
+yardsticks (:mod:`aquajax.reporting.leaderboard`). Each (task, policy) cell is written to
+``OUT/cells/<task>@<version>/<policy>.json`` and read back on the next call with the same task
+version, aquajax version and settings, so adding a learner computes only its cells; cells are
+independent, so separate calls (``tasks=`` and ``policies=`` each a share, on one machine or as
+cluster jobs writing the same ``out=``) fill one board. Writes ``OUT/leaderboard.json`` and
+``OUT/leaderboard.md`` (per task, its policies by median MAPE) and prints the tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from aquajax.config import settings
+from aquajax.experiment import tasks
+from aquajax.ranges import at_least
+from aquajax.reporting import leaderboard
+
+_D = leaderboard.Settings()
+
+
+@dataclasses.dataclass(frozen=True)
+class Settings:
+    """aquajax-leaderboard's settings."""
+
+    tasks: tuple[str, ...] | None = settings.option(None, help="the tasks (null: every one of conf/task/)",
+                                                    choices=tasks.names())
+    policies: tuple[str, ...] | None = settings.option(None, help="the policies (null: every one of each task)")
+    out: str = settings.option("leaderboard", help="the board's directory (its cells are reused)")
+    seeds: int = settings.option(_D.seeds, at_least(1), "runs each learner trains per task")
+    episodes: int | None = settings.option(_D.episodes, at_least(1), "train.episodes of every learner (null: "
+                                           "the task's)")
+    mpc: int = settings.option(_D.mpc_systems, at_least(1), "cages or farms MPC runs on (the first ones)")
+
+
+def check(chosen: Settings) -> list[tasks.Task]:
+    """The chosen tasks, loaded; ValueError (one line) for a policy one of them does not have."""
+    loaded = [tasks.load(name) for name in chosen.tasks or tasks.names()]
+    for task in loaded:
+        unknown = [p for p in chosen.policies or () if p not in leaderboard.policies(task)]
+        if unknown:
+            raise ValueError(f"policies={','.join(unknown)}: not a policy of task {task.name}; allowed: "
+                             f"{','.join(leaderboard.policies(task))}")
+    return loaded
+
+
+def run(chosen: Settings) -> Path:
+    """Compute or read every cell of ``chosen``; write leaderboard.json and .md; return ``out``."""
+    out = Path(chosen.out)
+    loaded = check(chosen)
+    options = leaderboard.Settings(chosen.seeds, chosen.episodes, chosen.mpc)
+    board = {task.name: leaderboard.compute(task, tuple(chosen.policies or leaderboard.policies(task)), out, options)
+             for task in loaded}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "leaderboard.json").write_text(json.dumps(board, indent=2) + "\n")
+    text = leaderboard.markdown(board)
+    (out / "leaderboard.md").write_text(text)
+    print(text)
+    print(f"[aquajax] wrote {out / 'leaderboard.json'} and leaderboard.md")
+    return out
+
+
+def parse(argv: list[str] | None) -> Settings:
+    parser = argparse.ArgumentParser(
+        prog="aquajax-leaderboard", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Every policy on every versioned task (conf/task/), a cell each, reused once written.",
+        epilog=settings.help_text(Settings) + "\n\nexample: aquajax-leaderboard tasks=cage,farm_weekly seeds=4")
+    parser.add_argument("settings", nargs="*", metavar="key=value", help="the settings below")
+    return settings.parse(Settings, parser.parse_args(argv).settings)
+
+
+def main(argv: list[str] | None = None) -> None:
+    try:
+        run(parse(argv))
+    except ValueError as err:
+        print(f"aquajax-leaderboard: error: {err}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,168 @@
+"""Every policy on every versioned task (:mod:`aquajax.experiment.tasks`), a cell each, written once.
+
+A cell is one (task, policy): the median and 5-95 % range of MAPE over the task's systems, the
+median feed and FCR, the share within 5 % of the target final weight, and the seconds it took.
+A learner's cell trains ``seeds`` runs with the task's ``train`` overrides and judges their
+tables, pooled (on farms: farm i uses seed i mod seeds); ``<learner>+shield`` is the same
+tables inside the shield (computed with it). The yardsticks (every baseline on a ``cages``
+task; MPC, recalibrated MPC, the chart with weighings, the inverses and the fine DP on a
+``farms`` task) are solved on the task's nominal model. A cell already written for the same
+task version, aquajax version and settings is read back, not recomputed, so adding a learner
+computes only its cells.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from aquajax import config, learners
+from aquajax.baselines import suite
+from aquajax.experiment import pipeline, robustness, tasks
+
+FARM_YARDSTICKS = ("mpc", "mpc_recalibrated", "feedback", "inverse", "inverse_recalibrated", "dp_fine")
+SHIELDED = "+shield"  # a learner's tables inside the shield: "<learner>+shield"
+
+
+class Settings(NamedTuple):
+    seeds: int = 4  # runs each learner trains per task
+    episodes: int | None = None  # train.episodes of every learner (None: the task's)
+    mpc_systems: int = 16  # cages or farms MPC runs on (the first ones)
+
+
+def learner_names() -> tuple[str, ...]:
+    """The tabular learners (each a cell, and its shielded tables another)."""
+    return learners.NAMES
+
+
+def yardsticks(task: tasks.Task) -> tuple[str, ...]:
+    return suite.NAMES if task.judge["kind"] == "cages" else FARM_YARDSTICKS
+
+
+def policies(task: tasks.Task) -> tuple[str, ...]:
+    """Every policy of ``task``'s leaderboard, learners first."""
+    return (*(p for name in learner_names() for p in (name, name + SHIELDED)), *yardsticks(task))
+
+
+def cell_path(out: Path, task: tasks.Task, policy: str) -> Path:
+    return Path(out) / "cells" / f"{task.name}@{task.version}" / f"{policy}.json"
+
+
+def _key(task: tasks.Task, settings: Settings) -> dict:
+    """What a cell's figures depend on besides its policy: reused only if all are equal."""
+    return {"task": task.name, "task_version": task.version, "task_hash": tasks.content_hash(task),
+            "aquajax": importlib.metadata.version("aquajax"), "settings": settings._asdict()}
+
+
+def _setup(task: tasks.Task, learner: str, settings: Settings) -> config.Setup:
+    extra = [] if settings.episodes is None else [f"train.episodes={settings.episodes}"]
+    return config.resolve(config.compose([*task.train, f"learner={learner}", f"train.seeds={settings.seeds}",
+                                          "baselines=[]", "output.progress=false", *extra]))
+
+
+def _row(outcome: robustness.Outcome, target: float, seconds: float) -> dict:
+    row = robustness.summarise(outcome, target)
+    return {"mape": {k: row["mape"][k] for k in ("p5", "p50", "p95")}, "feed_g": row["total_food"]["p50"],
+            "fcr": None if row["fcr"] is None else row["fcr"]["p50"], "within_5pct": row["share_within_5pct"],
+            "systems": outcome.cages, "seconds": seconds}
+
+
+def _pooled(outcomes: dict, prefix: str) -> robustness.Outcome:
+    """The outcomes of every ``<prefix>_seed<i>`` row as one (their systems side by side)."""
+    rows = [o for name, o in outcomes.items() if robustness.family(name) == prefix]
+    metrics = {k: np.concatenate([o.metrics[k] for o in rows]) for k in rows[0].metrics}
+    return robustness.Outcome(metrics, sum(o.seconds for o in rows), sum(o.cages for o in rows))
+
+
+def _judged(task: tasks.Task, setup: config.Setup, q: np.ndarray, names: tuple[str, ...], shield: bool,
+            settings: Settings) -> dict[str, tuple[robustness.Outcome, float]]:
+    """(outcome, target) of the tables ``q`` (``q_seed`` and, with ``shield``, ``q_shield``) and of
+    the yardsticks ``names`` on ``task``'s systems."""
+    from aquajax.farm import seasons
+
+    judge = task.judge
+    scenario = config.scenario(judge.get("disturbance", "none"), judge.get("scenario") or {})
+    target = float(np.asarray(setup.params.env.w_ref)[setup.static.env.horizon])
+    if judge["kind"] == "cages":
+        mpc = settings.mpc_systems if "mpc" in names else 0
+        fns = robustness.policies(setup, q, setup.baselines._replace(names=names),
+                                  robustness.Shield() if shield else None)
+        outcomes, _ = robustness.evaluate_policies(setup, fns, scenario, judge["cages"], judge["seed"],
+                                                   min(mpc, judge["cages"]))
+        found = {name: o for name, o in outcomes.items() if robustness.family(name) is None}
+        if len(q):
+            found["q"] = _pooled(outcomes, "q")
+            if shield:
+                found["q_shield"] = _pooled(outcomes, robustness.SHIELDED)
+        return {name: (o, target) for name, o in found.items()}
+    strategies = (*(("table", "table_shield") if len(q) else ()), *names)
+    fields = {k: judge[k] for k in ("farms", "every", "n_weighed", "cv", "seed", "truth") if k in judge}
+    options = seasons.Options(**fields, strategies=strategies, mpc_farms=settings.mpc_systems)
+    found, _ = seasons.simulate(setup, q if len(q) else np.zeros((1, *q.shape[1:]), np.float32), scenario, options)
+    rename = {"table": "q", "table_shield": "q_shield"}
+    return {rename.get(name, name): (result.outcome, target) for name, result in found.items()}
+
+
+def compute(task: tasks.Task, wanted: tuple[str, ...], out: Path, settings: Settings | None = None,
+            log=print) -> dict[str, dict]:
+    """Policy -> cell of every policy of ``wanted`` on ``task``: read back where written for the
+    same key, else computed (a learner and its shielded tables together; the yardsticks in one
+    go) and written."""
+    settings = Settings() if settings is None else settings
+    key = _key(task, settings)
+    cells, missing = {}, []
+    for policy in wanted:
+        path = cell_path(out, task, policy)
+        if path.is_file() and json.loads(path.read_text())["key"] == key:
+            cells[policy] = json.loads(path.read_text())
+        else:
+            missing.append(policy)
+
+    def write(policy, row):
+        cells[policy] = {"key": key, "policy": policy, **row}
+        path = cell_path(out, task, policy)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(cells[policy], indent=2) + "\n")
+
+    for learner in learner_names():
+        if learner not in missing and learner + SHIELDED not in missing:
+            continue
+        log(f"[aquajax] leaderboard: {task.name} v{task.version}: training {learner} ({settings.seeds} seeds)")
+        t0 = time.perf_counter()
+        setup = _setup(task, learner, settings)
+        (result,), _ = pipeline.run(setup, progress=False)
+        trained = time.perf_counter() - t0
+        judged = _judged(task, setup, np.asarray(result.q), (), learner + SHIELDED in missing, settings)
+        for policy, name in ((learner, "q"), (learner + SHIELDED, "q_shield")):
+            if policy in missing:
+                outcome, target = judged[name]
+                write(policy, _row(outcome, target, trained + outcome.seconds))
+    names = tuple(p for p in yardsticks(task) if p in missing)
+    if names:
+        log(f"[aquajax] leaderboard: {task.name} v{task.version}: the yardsticks {','.join(names)}")
+        setup = _setup(task, learner_names()[0], settings)
+        q = np.zeros((0, setup.static.grid.n_states, setup.static.env.n_actions), np.float32)
+        for name, (outcome, target) in _judged(task, setup, q, names, False, settings).items():
+            write(name, _row(outcome, target, outcome.seconds))
+    return {policy: cells[policy] for policy in wanted}
+
+
+def markdown(board: dict[str, dict[str, dict]]) -> str:
+    """``leaderboard.md``'s tables: per task, its policies by median MAPE."""
+    lines = []
+    for name, cells in board.items():
+        task = tasks.load(name)
+        lines += [f"### `{name}` (version {task.version}): {task.description}", "",
+                  "| policy | MAPE % median (5-95 %) | feed g | FCR | within 5 % | systems | s |",
+                  "|---|---|---|---|---|---|---|"]
+        for policy, c in sorted(cells.items(), key=lambda kv: kv[1]["mape"]["p50"]):
+            m, fcr = c["mape"], "" if c["fcr"] is None else f"{c['fcr']:.3f}"
+            lines.append(f"| {policy} | {m['p50']:.2f} ({m['p5']:.2f}-{m['p95']:.2f}) | {c['feed_g']:.0f} | {fcr} | "
+                         f"{100 * c['within_5pct']:.0f} % | {c['systems']} | {c['seconds']:.1f} |")
+        lines.append("")
+    return "\n".join(lines)

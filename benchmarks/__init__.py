@@ -1,0 +1,2 @@
+"""Baselines the benchmark and the tests compare aquajax against: the readable plain-Python oracle
+(``loop``), the same algorithm written for speed (``fastloop``) and in C (``loop.c``)."""

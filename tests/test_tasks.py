@@ -1,0 +1,82 @@
+"""Versioned tasks: each task's content is held against its version (a change needs a new version
+and a new hash here), and the leaderboard computes a cell once per task version."""
+
+import json
+
+import pytest
+
+from aquajax.commands import leaderboard as leaderboard_command
+from aquajax.experiment import tasks
+from aquajax.reporting import leaderboard
+
+# name: (version, content hash). Changing a task (conf/task/<name>.yaml) without raising its
+# version fails here; with a new version, put the version and tasks.content_hash's value here.
+VERSIONS = {
+    "cage": (1, "e5cd577621b534b9"),
+    "cage_disturbed": (1, "78a805f0aa393dae"),
+    "cage_seasonal": (1, "7523c106c354de59"),
+    "farm_monthly": (1, "a7ff0489d23c92b9"),
+    "farm_truth_bioenergetics": (1, "e6f8dbb856d3e1fe"),
+    "farm_truth_yang": (1, "7861c72ffabb2e30"),
+    "farm_weekly": (1, "f6e05b827ceb9f4f"),
+    "tank": (1, "e56c71782fb42558"),
+}
+
+
+def test_every_task_is_held_to_its_version():
+    assert set(tasks.names()) == set(VERSIONS)
+    for name, (version, digest) in VERSIONS.items():
+        task = tasks.load(name)
+        assert (task.version, tasks.content_hash(task)) == (version, digest), (
+            f"conf/task/{name}.yaml changed: raise its version and record its new hash here")
+
+
+def test_the_hash_sees_every_part_of_a_task_but_the_version():
+    task = tasks.load("cage")
+    for changed in (task._replace(train=("system=tank",)), task._replace(description="x"),
+                    task._replace(judge=dict(task.judge, cages=2))):
+        assert tasks.content_hash(changed) != tasks.content_hash(task)
+    assert tasks.content_hash(task._replace(version=9)) == tasks.content_hash(task)
+
+
+def test_the_benchmark_tasks_are_there():
+    """The cage and tank tasks, disturbed and seasonal cages, weekly and monthly farms, and farms
+    whose fish are not the planner's model, both ways."""
+    judged = {name: tasks.load(name).judge for name in tasks.names()}
+    assert judged["cage_disturbed"]["disturbance"] == "all" and judged["farm_monthly"]["every"] == 28
+    assert judged["farm_truth_bioenergetics"]["truth"] == "tilapia_fb4"
+    assert judged["farm_truth_yang"]["truth"] == "thailand" and "growth=tilapia_fb4" in tasks.load(
+        "farm_truth_yang").train
+    with pytest.raises(ValueError, match=r"task='mars' is unknown; allowed: \['cage'"):
+        tasks.load("mars")
+
+
+def test_a_cell_is_computed_once_per_task_version(tmp_path, monkeypatch):
+    task = tasks.load("cage")._replace(train=("reference.last_day=57", "discretise.w_max=80"))
+    monkeypatch.setattr(tasks, "load", lambda name: task)
+    settings = leaderboard.Settings(seeds=2, episodes=200)
+    wanted = ("q_learning", "q_learning+shield", "inverse")
+    first = leaderboard.compute(task, wanted, tmp_path, settings, log=lambda _: None)
+    assert set(first) == set(wanted)
+    assert first["inverse"]["mape"]["p50"] < first["q_learning"]["mape"]["p50"]
+    assert first["q_learning"]["systems"] == 2  # two seeds' tables on the nominal cage
+    calls = []
+    again = leaderboard.compute(task, wanted, tmp_path, settings, log=calls.append)
+    assert again == first and calls == []  # read back, nothing trained
+    newer = task._replace(version=2)
+    leaderboard.compute(newer, ("inverse",), tmp_path, settings, log=calls.append)
+    assert calls and leaderboard.cell_path(tmp_path, newer, "inverse").is_file()
+    board = leaderboard.markdown({"cage": first})
+    assert "| inverse | " in board and board.index("| inverse |") < board.index("| q_learning |")
+    cell = json.loads(leaderboard.cell_path(tmp_path, task, "q_learning").read_text())
+    assert cell["key"]["task_version"] == 1 and cell["key"]["task_hash"] == tasks.content_hash(task)
+
+
+def test_bad_leaderboard_settings_are_one_line_errors(capsys):
+    with pytest.raises(SystemExit):
+        leaderboard_command.main(["tasks=mars"])
+    assert "tasks" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        leaderboard_command.main(["tasks=cage", "policies=psychic"])
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("aquajax-leaderboard: error: policies=psychic: not a policy of task cage") and "\n" not in err
