@@ -9,7 +9,7 @@ defaults:
   - growth: thailand
   - reward: l2
   - disturbance: none
-  - learner: q_learning    # the learner (conf/learner/<name>.yaml: a table's, aquajax/learners/, or ppo|dqn|sac, rejax's); mdp=tuned: q_lambda
+  - learner: q_learning    # the learner (conf/learner/<name>.yaml: a table's, aquajax/learners/, or ppo, rejax's); mdp=tuned: q_lambda
   - mdp: tuned             # tuned | tracking | literal | authors_code: see docs/configuration.md
 
 experiment: null           # name of the experiment (set by conf/experiment/*.yaml)
@@ -120,7 +120,7 @@ hydra:
     header: |
       aquajax-train: learns feeding (cages) and feeding + temperature (tanks) policies that make Nile
       tilapia follow a growth curve (Chahid et al. 2021): batched tabular learners (Q-learning,
-      Q(lambda), double Q, expected SARSA, Dyna-Q) or rejax's deep agents (PPO, DQN, SAC), each judged
+      Q(lambda), double Q, expected SARSA, Dyna-Q) or rejax's PPO on the continuous weight, each judged
       beside the yardsticks (the oracle's optimal control, MPC, the table and fine-grid DPs, table
       search, the farm feeding table, a constant ration, the weighing-driven chart, the model inverse).
     footer: |

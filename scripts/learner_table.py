@@ -10,8 +10,8 @@ the learner's mean MAPE over the best table's. The yardsticks (oracle, table sea
 inverse, feedback) are solved once per task and printed below it. Extra overrides (e.g.
 ``train.episodes=5000``) apply to every run; a learner given as ``NAME:KEY=VALUE,KEY=VALUE`` adds
 its own (e.g. ``q_learning:agent.q_init_from=dp,agent.eps0=0.05``, a warm start). The deep
-learners (``ppo``, ``dqn``, ``sac``: the ``[deeprl]`` extra) are named as the tabular ones are,
-e.g. ``ppo:learner.actions=grid``; their episodes are their env steps over the culture period.
+learner (``ppo``: the ``[deeprl]`` extra) is named as the tabular ones are,
+e.g. ``ppo:learner.actions=grid``; its episodes are its env steps over the culture period.
 Without ``--learners``, the tabular learners.
 """
 
@@ -32,7 +32,7 @@ def _run(overrides: list[str]):
 
     setup = config.resolve(config.compose(overrides))
     t0 = time.perf_counter()
-    if setup.deep is not None:  # ppo, dqn, sac: rejax's agents (the [deeprl] extra)
+    if setup.deep is not None:  # ppo: rejax's agent (the [deeprl] extra)
         from aquajax.experiment import deeprun
 
         (result,), info, _ = deeprun.run(setup, progress=False)

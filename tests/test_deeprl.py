@@ -100,8 +100,8 @@ def test_every_episode_of_a_bank_grows_on_one_of_its_cages():
 def test_wrong_agents_and_a_missing_extra_are_one_line_errors(monkeypatch):
     _, grid = _fish()
     _, box = _fish(continuous=True)
-    for fish, name, message in ((box, "dqn", "needs the discrete"), (grid, "a2c", "not a deep RL agent")):
-        with pytest.raises(ValueError, match=message):
+    for fish, name in ((box, "dqn"), (grid, "a2c")):
+        with pytest.raises(ValueError, match=rf"learner='{name}' is not a deep RL agent; allowed: ppo"):
             deeprl.agent(name, fish, {})
     monkeypatch.setitem(sys.modules, "rejax", None)
     with pytest.raises(ValueError, match=r"pip install -e '\.\[deeprl\]'"):

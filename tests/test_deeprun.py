@@ -1,4 +1,4 @@
-"""aquajax-train learner=ppo|dqn|sac: a deep run writes a tabular run's outputs and its networks (npz),
+"""aquajax-train learner=ppo: a deep run writes a tabular run's outputs and its networks (npz),
 repeats itself, resumes from its checkpoint to the same policies, and aquajax-robustness reads it."""
 
 import json
@@ -19,23 +19,20 @@ from aquajax.reporting import rundir
 
 SHORT = ["reference.last_day=57", "discretise.w_max=80", "train.seeds=2", "baselines=[inverse]", "learner.chunks=2"]
 TINY = {"ppo": ["learner=ppo", "learner.rejax.total_timesteps=2048", "learner.rejax.num_envs=8",
-                "learner.rejax.num_steps=32", "learner.rejax.num_minibatches=4", "learner.rejax.num_epochs=2"],
-        "dqn": ["learner=dqn", "learner.rejax.total_timesteps=2048", "learner.rejax.num_envs=8",
-                "learner.rejax.buffer_size=2048", "learner.rejax.fill_buffer=256", "learner.rejax.batch_size=32"]}
+                "learner.rejax.num_steps=32", "learner.rejax.num_minibatches=4", "learner.rejax.num_epochs=2"]}
 
 
 @pytest.mark.parametrize("overrides, message", [
     (["learner.rejax.num_envs=0"], r"learner.rejax.num_envs=0 is out of range; allowed: a whole number >= 1"),
     (["+learner.rejax.eval_freq=10"], r"learner.rejax.eval_freq is not a setting of rejax's PPO"),
     (["+learner.rejax.colour=1"], r"learner.rejax.colour is not a setting of rejax's PPO"),
-    (["learner=dqn", "learner.actions=continuous"], r"learner=dqn needs the action grid"),
-    (["learner=dqn", "+learner.rejax.agent_kwargs.hidden_layer_sizes=[8]"], r"fixes its network"),
+    (["learner=dqn"], r"^learner=dqn was withdrawn: rejax's DQN did not learn the cage task .*; allowed: \["),
+    (["learner=sac"], r"^learner=sac was withdrawn: .*\(docs/baselines.md\); allowed: \[.*'ppo'"),
     (["+grid={learner.trace_decay: [0.1, 0.2]}"], r"grid=.* needs a tabular learner"),
     (["agent.q_init_from=dp"], r"agent.q_init_from=dp: learner=ppo does not read it"),
     (["learner.observe=[water,salt]"], r"learner.observe=\['water', 'salt'\]: each entry once, from"),
     (["learner.actions=both"], r"learner.actions='both' is unknown; allowed: \['grid', 'continuous', 'continuous_b"),
     (["learner.trace_decay=0.5"], r"learner.trace_decay=0.5 is not a setting of learner=ppo"),
-    (["learner=dqn", "learner.learning_rate_decay=linear"], r"learning_rate_decay=linear: learner=dqn allows none"),
     (["learner.learning_rate_decay=cosine"], r"learning_rate_decay='cosine' is unknown; allowed: \['none', 'linear'\]"),
 ])
 def test_bad_deep_settings_are_one_line_errors_before_anything_compiles(overrides, message):
@@ -89,11 +86,8 @@ def ppo_run(tmp_path_factory):
 
 
 @pytest.mark.slow  # a tiny agent compiled twice, 30-60 s each: make test-all
-@pytest.mark.parametrize("name", ["ppo", "dqn"])
-def test_a_tiny_deep_run_writes_every_output_and_repeats_itself(tmp_path, ppo_run, name):
-    first = ppo_run if name == "ppo" else tmp_path / "first"
-    if name != "ppo":
-        _train(name, first)
+def test_a_tiny_deep_run_writes_every_output_and_repeats_itself(tmp_path, ppo_run):
+    name, first = "ppo", ppo_run
     _train(name, tmp_path / "again")
     for out in (first, tmp_path / "again"):
         for file in ("metrics.json", "baselines.json", "schedule.csv", "growth.png", "policy_params.npz"):

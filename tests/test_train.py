@@ -190,7 +190,7 @@ def test_fit_stops_early_and_reports_episodes():
         (dict(n_envs=0), "train.envs_per_run=0 must be an integer >= 1"),
         (dict(max_steps=10), "train.max_steps=10 must equal"),
         (dict(learner="sarsa"), r"unknown learner 'sarsa'; allowed: \['double_q', 'dyna_q', 'expected_sarsa', "
-                               r"'q_lambda', 'q_learning', 'dqn', 'ppo', 'sac'\]"),
+                               r"'q_lambda', 'q_learning', 'ppo'\]"),
         (dict(learner="dyna_q", learner_options=(("planning_steps", -1),)),
          "learner.planning_steps=-1 is out of range; allowed: a whole number >= 0"),
         (dict(learner_options=(("trace_length", 8),)),

@@ -198,9 +198,9 @@ def test_relative_reference_path_with_job_chdir(tmp_path):
         (["train.episode_end=never"], "train.episode_end='never' is unknown; allowed: ['fixed', 'last_bins']"),
         (["system.integrator=heun"], "system.integrator='heun' is unknown; allowed: ['euler', 'rk4']"),
         (["learner.name=sarsa"], "learner.name='sarsa' is unknown; allowed: ['double_q', 'dyna_q', "
-                                 "'expected_sarsa', 'q_lambda', 'q_learning', 'dqn', 'ppo', 'sac']"),
-        (["learner=sarsa"], "learner='sarsa' is unknown; allowed: ['double_q', 'dqn', 'dyna_q', 'expected_sarsa', "
-                            "'ppo', 'q_lambda', 'q_learning', 'sac'] (conf/learner/)"),
+                                 "'expected_sarsa', 'q_lambda', 'q_learning', 'ppo']"),
+        (["learner=sarsa"], "learner='sarsa' is unknown; allowed: ['double_q', 'dyna_q', 'expected_sarsa', "
+                            "'ppo', 'q_lambda', 'q_learning'] (conf/learner/)"),
         (["learner=q_lambda", "learner.trace_decay=1.5"], "learner.trace_decay=1.5 is out of range; allowed: [0, 1]"),
         (["learner=q_learning", "learner.planning_steps=3"],
          "learner.planning_steps=3 is not a setting of learner=q_learning; its settings: []"),

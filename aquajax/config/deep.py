@@ -8,7 +8,6 @@ from __future__ import annotations
 import dataclasses
 
 OWNED = ("env", "env_params", "eval_callback", "eval_freq", "skip_initial_evaluation", "actor", "critic")
-DISCRETE_ONLY = ("dqn",)  # agents of the action grid only
 
 
 def import_rejax():
@@ -22,26 +21,19 @@ def import_rejax():
 
 def check(name: str, deep: dict) -> None:
     """One-line ValueError where ``learner.*`` settings of deep learner ``name`` are unusable:
-    rejax's keywords must be its agent's (``OWNED`` ones are aquajax's), DQN needs the grid."""
+    rejax's keywords must be its agent's (``OWNED`` ones are aquajax's)."""
     rejax = import_rejax()
     cls = rejax.get_algo(name)
     fields = {f.name for f in dataclasses.fields(cls)}
-    allowed = sorted((fields - set(OWNED) - {"agent"}) | {"agent_kwargs"} | ({"agent"} if name == "dqn" else set()))
+    allowed = sorted((fields - set(OWNED) - {"agent"}) | {"agent_kwargs"})
     for key in deep["rejax"]:
         if key not in allowed:
             raise ValueError(f"learner.rejax.{key} is not a setting of rejax's {cls.__name__} or is aquajax's own; "
                              f"allowed: {allowed}")
-    for key in ("total_timesteps", "num_envs", "num_steps", "num_minibatches", "num_epochs", "batch_size"):
+    for key in ("total_timesteps", "num_envs", "num_steps", "num_minibatches", "num_epochs"):
         value = deep["rejax"].get(key)
         if key == "total_timesteps" and value is None:
             raise ValueError(f"learner.rejax.total_timesteps must be set for learner={name}")
         if value is not None and not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
             raise ValueError(f"learner.rejax.{key}={value!r} is out of range; allowed: a whole number >= 1")
-    if name == "dqn" and "hidden_layer_sizes" in (deep["rejax"].get("agent_kwargs") or {}):
-        raise ValueError("learner.rejax.agent_kwargs.hidden_layer_sizes: rejax's DQN fixes its network at (64, 64); "
-                         "allowed agent_kwargs: activation")
-    if name != "ppo" and deep["learning_rate_decay"] != "none":
-        raise ValueError(f"learner.learning_rate_decay={deep['learning_rate_decay']}: learner={name} allows none "
-                         "(linear: learner=ppo)")
-    if name in DISCRETE_ONLY and deep["actions"] != "grid":
-        raise ValueError(f"learner.actions={deep['actions']}: learner={name} needs the action grid; allowed: grid")
+

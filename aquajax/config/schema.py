@@ -156,7 +156,7 @@ def _learners_own() -> list[tuple[str, Any, dataclasses.Field]]:
 
 
 # The learner and its own settings: ``name`` (a learner of aquajax.learners), the settings the tabular
-# learners' modules declare, and the deep learners' (learner=ppo|dqn|sac, aquajax.experiment.deeprun),
+# learners' modules declare, and the deep learner's (learner=ppo, aquajax.experiment.deeprun),
 # which their conf/learner/<name>.yaml sets. Setting one the chosen learner does not read is an error
 # (aquajax.config).
 LearnerConfig = dataclasses.make_dataclass("LearnerConfig", [

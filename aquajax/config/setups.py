@@ -103,9 +103,13 @@ def groups() -> dict[str, list[str]]:
 
 
 def _check_choice(override, options: list[str]) -> None:
+    from aquajax import learners
+
     for value in _values(override):
         if str(value) not in options:
             key = override.get_key_element().lstrip("+")
+            if key == "learner" and str(value) in learners.RETIRED:
+                raise ValueError(f"learner={value} was withdrawn: {learners.RETIRED[str(value)]}; allowed: {options}")
             raise ValueError(f"{key}={value!r} is unknown; allowed: {options} (conf/{override.key_or_group}/)")
 
 

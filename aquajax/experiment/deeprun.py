@@ -1,4 +1,4 @@
-"""``aquajax-train learner=ppo|dqn|sac``: rejax's deep agents trained on a resolved setup and judged
+"""``aquajax-train learner=ppo``: rejax's deep agent trained on a resolved setup and judged
 as a table is.
 
     setup = config.resolve(config.compose(["learner=ppo"]))
@@ -8,8 +8,7 @@ as a table is.
 Every seed trains in one jitted ``vmap`` (seed i from ``split(PRNGKey(seed), seeds)[i]``), in
 ``learner.chunks`` chunks: rejax's ``train(train_state=...)`` continues a train state for the
 chunk's steps, so that progress (the deterministic policy's median MAPE over the seeds), a
-checkpoint and a requested stop come between chunks, as for the tables. DQN's exploration
-schedule is stretched to the chunk (``exploration_fraction``) so that it spans the whole run.
+checkpoint and a requested stop come between chunks, as for the tables.
 
 The agent acts on a :class:`aquajax.learners.deep.deeprl.Fish` of the run's system: the action grid
 (``learner.actions=grid``) or a continuous feeding level and tank temperature (``continuous``: the
@@ -114,10 +113,7 @@ def _chunk_agent(algo, total: int, chunks: int, fish):
         r = deeprl.rollout(agent, deeprl.policy_of(agent, ts), fish, fish.default_params.env)
         return metrics.summary(r.w, r.w_ref, r.ration)["mape"]
 
-    changes = dict(total_timesteps=steps, eval_freq=steps, skip_initial_evaluation=True, eval_callback=mape)
-    if hasattr(algo, "exploration_fraction"):  # DQN's epsilon decays over fraction x total_timesteps
-        changes["exploration_fraction"] = algo.exploration_fraction * total / steps
-    return algo.replace(**changes)
+    return algo.replace(total_timesteps=steps, eval_freq=steps, skip_initial_evaluation=True, eval_callback=mape)
 
 
 def fit(setup: config.Setup, algo, progress: bool = True, checkpoint: Path | None = None,

@@ -18,6 +18,7 @@ schema, the checks and the console read the rest from the module.
 
 :data:`DEEP` names the deep learners (rejax's agents, the ``[deeprl]`` extra): they train with
 :mod:`aquajax.experiment.deeprun`, not with this package's trainer, and read :data:`DEEP_SETTINGS`.
+:data:`RETIRED` names the learners withdrawn and why (DQN and SAC: they did not learn the task).
 """
 
 from __future__ import annotations
@@ -31,8 +32,13 @@ from aquajax.learners.base import AGENT_RULES, AgentParams, Learner, Setting, Sh
 
 # the tabular learners: every module but base (deep/ holds the rejax adapters)
 NAMES = tuple(sorted(m.name for m in pkgutil.iter_modules(__path__) if m.name != "base" and not m.ispkg))
-DEEP = ("dqn", "ppo", "sac")  # rejax's agents (aquajax.learners.deep.deeprl), conf/learner/<name>.yaml
-DEEP_LABELS = {"dqn": "DQN", "ppo": "PPO", "sac": "SAC"}
+DEEP = ("ppo",)  # rejax's agents (aquajax.learners.deep.deeprl), conf/learner/<name>.yaml
+DEEP_LABELS = {"ppo": "PPO"}
+# learners offered before and withdrawn, with the measured reason (learner=<name> says it)
+RETIRED = {
+    "dqn": "rejax's DQN did not learn the cage task within a budget that fits 2 cores (docs/baselines.md)",
+    "sac": "rejax's SAC did not learn the cage task within a budget that fits 2 cores (docs/baselines.md)",
+}
 # the learner.* keys a deep learner reads
 DEEP_SETTINGS = ("rejax", "actions", "observe", "learning_rate_decay", "chunks", "cages")
 # learner.actions: the table's action grid; a continuous f (and T), the agent acting in [-1, 1] per control mapped
@@ -112,5 +118,5 @@ def make(name: str, shape: Shape, options: Mapping[str, Any] | Iterable[tuple[st
 
 
 __all__ = ["AGENT_RULES", "DEEP", "DEEP_ACTIONS", "DEEP_SETTINGS", "LEARNING_RATE_DECAYS", "NAMES", "OBSERVATIONS",
-           "AgentParams", "Learner", "Setting", "Shape", "Transition", "Written", "check_options", "check_params",
-           "declared", "label", "make", "settings", "warnings"]
+           "RETIRED", "AgentParams", "Learner", "Setting", "Shape", "Transition", "Written", "check_options",
+           "check_params", "declared", "label", "make", "settings", "warnings"]

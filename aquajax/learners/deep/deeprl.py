@@ -1,4 +1,4 @@
-"""Deep RL on the same fish: rejax's agents (PPO, DQN, SAC) on aquajax's cage and tank systems.
+"""Deep RL on the same fish: rejax's PPO on aquajax's cage and tank systems.
 
     from aquajax import config, deeprl
     setup = config.resolve(config.compose([]))                 # any aquajax-train overrides
@@ -17,7 +17,7 @@ tank temperature) within the grid's bounds (``Box``: by default [-1, 1] per cont
 the bounds, else the bounds themselves; an action outside is clipped before the model sees it).
 With a bank of disturbed cages (:class:`FishParams`, ``bank``) every episode starts
 on one of them, drawn at random, which is what training under disturbance is. ``aquajax-train
-learner=ppo|dqn|sac`` trains these agents on a run's setup (:mod:`aquajax.experiment.deeprun`). Install the
+learner=ppo`` trains the agent on a run's setup (:mod:`aquajax.experiment.deeprun`). Install the
 extra with ``pip install -e '.[deeprl]'``.
 """
 
@@ -28,7 +28,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from aquajax.config.deep import DISCRETE_ONLY, import_rejax
+from aquajax.config.deep import import_rejax
 from aquajax.evaluation import evaluate
 from aquajax.sim import env, growth
 
@@ -41,7 +41,7 @@ except ImportError as error:  # pragma: no cover - exercised only without the ex
     raise ImportError("aquajax.learners.deep.deeprl needs rejax: pip install -e '.[deeprl]'") from error
 
 Array = jax.Array
-AGENTS = ("ppo", "dqn", "sac")
+AGENTS = ("ppo",)  # rejax's agents offered (DQN and SAC were withdrawn: aquajax.learners.RETIRED)
 
 
 class Observation(NamedTuple):
@@ -198,21 +198,13 @@ def agent(name: str, fish: Fish, settings: dict[str, Any]):
     """rejax's agent ``name`` (:data:`AGENTS`) on ``fish`` with ``settings`` (rejax's keywords)."""
     if name not in AGENTS:
         raise ValueError(f"learner={name!r} is not a deep RL agent; allowed: {', '.join(AGENTS)}")
-    if name in DISCRETE_ONLY and fish.continuous:
-        raise ValueError(f"learner={name} needs the discrete action grid (a Fish with continuous=False)")
     return import_rejax().get_algo(name).create(env=fish, env_params=fish.default_params, **settings)
 
 
-def _is_dqn(algo) -> bool:
-    """Whether ``algo`` is rejax's DQN, which acts by its Q network (the others by an actor)."""
-    return isinstance(algo, import_rejax().DQN)
-
-
 def policy_of(algo, ts) -> dict:
-    """What acting needs of a train state ``ts``: the acting network's parameters (DQN's Q
-    network, else the actor) and the observation normaliser's statistics where the agent has one."""
-    params = ts.q_ts.params if _is_dqn(algo) else ts.actor_ts.params
-    out = {"params": params}
+    """What acting needs of a train state ``ts``: the actor's parameters and the observation
+    normaliser's statistics where the agent has one."""
+    out = {"params": ts.actor_ts.params}
     if getattr(algo, "normalize_observations", False):
         out["obs_rms"] = ts.obs_rms_state
     return out
@@ -224,20 +216,14 @@ def policies(algo, states) -> dict:
 
 
 def deterministic_act(algo, policy: dict):
-    """obs -> the agent's action without sampling (``policy`` from :func:`policy_of`): DQN's greedy Q
-    action; an actor's most probable grid action, its Gaussian's mean, or (SAC's squashed
-    Gaussian) the mean's squashed image."""
+    """obs -> the agent's action without sampling (``policy`` from :func:`policy_of`): the actor's
+    most probable grid action, or its Gaussian's mean."""
     def mode(module, obs):
-        dist = module._action_dist(obs)
-        if hasattr(module, "bij"):  # rejax's SquashedGaussianPolicy
-            return module.action_loc + jnp.tanh(dist.mode()) * module.action_scale
-        return dist.mode()
+        return module._action_dist(obs).mode()
 
     def act(obs):
         if "obs_rms" in policy:
             obs = algo.normalize_obs(policy["obs_rms"], obs)
-        if _is_dqn(algo):
-            return jnp.argmax(algo.agent.apply(policy["params"], obs[None]), axis=-1)[0]
         return algo.actor.apply(policy["params"], obs[None], method=mode)[0]
 
     return act
