@@ -1,5 +1,6 @@
 """aquajax-train learner=ppo: a deep run writes a tabular run's outputs and its networks (npz),
-repeats itself, resumes from its checkpoint to the same policies, and aquajax-robustness reads it."""
+repeats itself, resumes from its checkpoint to the same policies, and aquajax-robustness and the
+simulated farms read it."""
 
 import json
 import signal
@@ -15,6 +16,8 @@ from aquajax import config
 from aquajax.commands import robustness
 from aquajax.commands import train as cli
 from aquajax.experiment import deeprun
+from aquajax.farm import seasons
+from aquajax.learners.deep import deeprl
 from aquajax.reporting import rundir
 
 SHORT = ["reference.last_day=57", "discretise.w_max=80", "train.seeds=2", "baselines=[inverse]", "learner.chunks=2"]
@@ -123,13 +126,41 @@ def test_a_stopped_deep_run_resumes_to_the_uninterrupted_policies(tmp_path, ppo_
 def test_robustness_rolls_the_deep_policies_out_beside_the_baselines(ppo_run, capsys):
     where = robustness.run(ppo_run, robustness.Settings(cages=8, mpc_cages=0))
     rows = json.loads((where / "robustness.json").read_text())["policies"]
-    assert list(rows) == ["ppo_seed0", "ppo_seed1", "inverse"]
+    assert list(rows) == ["ppo_seed0", "ppo_seed1", "ppo_shield_seed0", "ppo_shield_seed1", "inverse"]
     assert all(np.isfinite(rows[k]["mape"]["p50"]) for k in rows)
-    for command, call in (("aquajax-farms", rundir.load_tables),):
-        with pytest.raises(ValueError, match=f"holds learner=ppo's networks; {command} reads a run's tables"):
-            call(ppo_run, command)
+    loose = robustness.run(ppo_run, robustness.Settings(cages=8, mpc_cages=0, band=0.99))
+    rows = json.loads((loose / "robustness.json").read_text())["policies"]
+    for i in range(2):  # a band nothing leaves: the shielded networks are the networks
+        assert rows[f"ppo_shield_seed{i}"]["mape"] == rows[f"ppo_seed{i}"]["mape"]
     with pytest.raises(ValueError, match="unvisited=nearest is a table's rule"):
         robustness.run(ppo_run, robustness.Settings(cages=8, mpc_cages=0, unvisited="nearest"))
+
+
+@pytest.mark.slow
+def test_the_networks_farm_alone_and_shielded(ppo_run):
+    """A farm of nominal fish seen exactly: the network's season is its rollout on the model; the
+    shield keeps it with a band of 0.99 and falls back to the fine DP with one of 1e-7."""
+    setup, learnt = rundir.load_run(ppo_run)
+    with pytest.raises(ValueError, match=r"strategies=table: the run holds learner=ppo's networks; its own "
+                                         r"strategies: network,network_shield"):
+        seasons.check(seasons.Options(strategies=("table",)), setup)
+    assert seasons.strategies_of(setup, seasons.Options())[:2] == ("network", "network_shield")
+
+    def season(strategies, **options):
+        return seasons.simulate(setup, learnt, config.scenario("none", {}),
+                                seasons.Options(farms=2, mpc_farms=0, strategies=strategies, **options))[0]
+
+    exact = season(("network",), cv=0.0, every=1000)["network"].days
+    rollouts = deeprl.rollouts(learnt.algo, learnt.params, learnt.fish, setup.params.env)
+    np.testing.assert_allclose(exact.w, np.asarray(rollouts.w)[:, 1:], rtol=1e-5)
+    np.testing.assert_allclose(exact.ration, np.asarray(rollouts.ration), rtol=1e-5)
+    assert np.all(exact.shield == -1)
+    loose = season(("network", "network_shield"), band=0.99)
+    assert np.all(loose["network_shield"].days.shield == 0)
+    np.testing.assert_array_equal(loose["network_shield"].days.ration, loose["network"].days.ration)
+    tight = season(("network_shield", "dp_fine"), band=1e-7)
+    assert np.all(tight["network_shield"].days.shield == 2)
+    np.testing.assert_allclose(tight["network_shield"].days.ration, tight["dp_fine"].days.ration, rtol=1e-6)
 
 
 @pytest.mark.slow

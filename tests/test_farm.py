@@ -316,7 +316,7 @@ def test_the_farms_truth_is_a_growth_preset():
 
 @pytest.mark.slow  # two simulations of 4 farms (compiled): make test-all
 def test_a_truth_that_is_the_runs_model_changes_nothing_and_another_moves_the_fish(run_dir):
-    setup, q = rundir.load_tables(run_dir, "test")
+    setup, q = rundir.load_run(run_dir)
     scenario = config.scenario("none")
     base = seasons.Options(farms=4, mpc_farms=0, strategies=("inverse",))
     nominal, _ = seasons.simulate(setup, q, scenario, base)
@@ -332,7 +332,7 @@ def test_a_truth_that_is_the_runs_model_changes_nothing_and_another_moves_the_fi
 def test_the_recalibrated_inverse_on_a_farm_that_is_the_model_is_the_inverse(run_dir):
     """Certainty-equivalent adaptive control: on farms that are the nominal model, weighed without
     error, the refitted model is the nominal one (to the fit's precision), and so are the rations."""
-    setup, q = rundir.load_tables(run_dir, "test")
+    setup, q = rundir.load_run(run_dir)
     options = seasons.Options(farms=2, mpc_farms=0, strategies=("inverse", "inverse_recalibrated"), cv=1e-6,
                               recalibrate=14)
     found, _ = seasons.simulate(setup, q, config.scenario("none"), options)
@@ -347,7 +347,7 @@ def test_the_model_based_update_backs_up_every_action_with_the_farms_growth(run_
     Q-learning's step on the model's transition, every other action of the state is re-valued with
     its own model transition, and no other state moves. A farm growing 10 % more than the model that
     day moves every action's next weight up by 10 %."""
-    setup, q = rundir.load_tables(run_dir, "test")
+    setup, q = rundir.load_run(run_dir)
     model, cfg, grid = _model(setup), setup.static.env, setup.static.grid
     alpha, gamma = jnp.float32(0.5), jnp.float32(setup.params.agent.gamma)
     w, t, a = jnp.float32(20.0), jnp.int32(10), 4

@@ -3,6 +3,7 @@ and a new hash here), and the leaderboard computes a cell once per task version.
 
 import json
 
+import numpy as np
 import pytest
 
 from aquajax.commands import leaderboard as leaderboard_command
@@ -80,3 +81,21 @@ def test_bad_leaderboard_settings_are_one_line_errors(capsys):
         leaderboard_command.main(["tasks=cage", "policies=psychic"])
     err = capsys.readouterr().err.strip()
     assert err.startswith("aquajax-leaderboard: error: policies=psychic: not a policy of task cage") and "\n" not in err
+
+
+TINY_PPO = ("reference.last_day=57", "discretise.w_max=80", "learner.chunks=2", "learner.rejax.total_timesteps=2048",
+            "learner.rejax.num_envs=8", "learner.rejax.num_steps=32", "learner.rejax.num_minibatches=4",
+            "learner.rejax.num_epochs=2")
+
+
+@pytest.mark.slow  # a tiny PPO trained twice (cages, farms), its networks judged alone and shielded: make test-all
+def test_the_deep_learner_has_cells_alone_and_shielded(tmp_path):
+    settings = leaderboard.Settings(seeds=2, mpc_systems=1)
+    for name, systems in (("cage", 2), ("farm_weekly", 4)):
+        task = tasks.load(name)
+        task = task._replace(train=TINY_PPO, judge={**task.judge, "farms": 4} if systems == 4 else task.judge)
+        assert {"ppo", "ppo+shield"} <= set(leaderboard.policies(task))
+        cells = leaderboard.compute(task, ("ppo", "ppo+shield"), tmp_path, settings, log=lambda _: None)
+        for policy in ("ppo", "ppo+shield"):
+            assert cells[policy]["systems"] == systems  # both seeds' networks on every system
+            assert all(np.isfinite(v) for v in cells[policy]["mape"].values()), (name, policy)

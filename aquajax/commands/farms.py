@@ -11,7 +11,7 @@ farmer's estimate is the strategy's model stepped from the last weighing through
 given, in the day's measured water (``measured_water=false``: in the model's own water). Every
 day the strategy advises a feeding level on the estimate; the farm gives that ration in grams
 (``ration_max * f * w_estimate``), which the true fish eat as their own feeding level (at most
-the maximal ration). Strategies (``strategies=a,b``; default all):
+the maximal ration). Strategies (``strategies=a,b``; default: the run's own and every yardstick):
 
 - ``table``: the run's tables as they deploy (farm i uses seed i mod seeds);
 - ``table_shield``: the same inside the safety band of :func:`aquajax.evaluation.shielding.controls`
@@ -25,6 +25,10 @@ the maximal ration). Strategies (``strategies=a,b``; default all):
   logged day's state has every action backed up from the run's model, scaled by the growth the
   weighings showed (:func:`aquajax.farm.online.model_update`), so the actions the farm did not take
   are re-valued too; through ``seasons`` seasons as ``table_online``;
+- ``network``, ``network_shield`` (a deep learner's run, ``learner=ppo``, instead of the tables'):
+  each farm's seed's network acting deterministically on the estimate (and the model's water, if it
+  observes water), alone and inside the band (its level kept if, held until the next weighing, it
+  stays in the band, else the fine DP's: :func:`aquajax.evaluation.shielding.held_or_fallback`);
 - ``mpc``: MPC re-planned daily from the estimate on the run's nominal model;
 - ``mpc_recalibrated``: MPC on the model refitted to the farm's records
   (:func:`aquajax.farm.calibrate.calibrate`, of ``refit``: by default ``h`` and ``kmin`` for the Yang
@@ -86,8 +90,9 @@ def run(run_dir: Path, scenario_name: str, overrides: dict, options: seasons.Opt
         raise ValueError(f"disturbance={scenario_name!r} is unknown; allowed: {list(disturbance.NAMES)}")
     scenario = config.scenario(scenario_name, overrides)
     seasons.check(options)  # before loading the run
-    setup, q = rundir.load_tables(run_dir, "aquajax-farms")
-    found, plants = seasons.simulate(setup, q, scenario, options)
+    setup, learnt = rundir.load_run(run_dir)
+    seasons.check(options, setup)  # the strategies against the run's kind, before any compilation
+    found, plants = seasons.simulate(setup, learnt, scenario, options)
     target = float(np.asarray(setup.params.env.w_ref)[setup.static.env.horizon])
     nominal = setup.params.env.growth
     rows = {name: seasons.summarise(name, result, plants, target, nominal) for name, result in found.items()}
@@ -142,8 +147,9 @@ class Settings:
                                    "is judged")
     unvisited: str | None = settings.option(_D.unvisited, help="what a table deploys where nothing was learnt "
                                             "(null: the run's)", choices=policy.RULES)
-    strategies: tuple[str, ...] = settings.option(_D.strategies, help="the strategies simulated",
-                                                  choices=STRATEGIES)
+    strategies: tuple[str, ...] | None = settings.option(_D.strategies, help="the strategies simulated (null: the "
+                                                         "run's own, tables' or networks', and every yardstick)",
+                                                         choices=STRATEGIES)
     truth: str | None = settings.option(_D.truth, help="the growth preset the fish grow by (null: the run's model); "
                                         "the strategies plan with the run's", choices=sorted(PRESETS))
 

@@ -3,13 +3,13 @@
     aquajax-leaderboard [tasks=cage,farm_weekly] [policies=q_lambda,inverse] [out=leaderboard] [seeds=4]
 
 The tasks are ``conf/task/*.yaml`` (:mod:`aquajax.experiment.tasks`: each with a version); the
-policies each tabular learner, its tables inside the shield (``<learner>+shield``) and the
-yardsticks (:mod:`aquajax.reporting.leaderboard`). Each (task, policy) cell is written to
-``OUT/cells/<task>@<version>/<policy>.json`` and read back on the next call with the same task
-version, aquajax version and settings, so adding a learner computes only its cells; cells are
-independent, so separate calls (``tasks=`` and ``policies=`` each a share, on one machine or as
-cluster jobs writing the same ``out=``) fill one board. Writes ``OUT/leaderboard.json`` and
-``OUT/leaderboard.md`` (per task, its policies by median MAPE) and prints the tables.
+policies each learner (the tabular ones and rejax's PPO, the ``[deeprl]`` extra), its policies
+inside the shield (``<learner>+shield``) and the yardsticks (:mod:`aquajax.reporting.leaderboard`).
+Each (task, policy) cell is written to ``OUT/cells/<task>@<version>/<policy>.json`` and read back
+on the next call with the same task version, aquajax version and settings, so adding a learner
+computes only its cells; cells are independent, so separate calls (``tasks=`` and ``policies=``
+each a share, on one machine or as cluster jobs writing the same ``out=``) fill one board. Writes
+``OUT/leaderboard.json`` and ``OUT/leaderboard.md`` (per task, its policies by median MAPE) and prints the tables.
 """
 
 from __future__ import annotations
@@ -37,8 +37,8 @@ class Settings:
     policies: tuple[str, ...] | None = settings.option(None, help="the policies (null: every one of each task)")
     out: str = settings.option("leaderboard", help="the board's directory (its cells are reused)")
     seeds: int = settings.option(_D.seeds, at_least(1), "runs each learner trains per task")
-    episodes: int | None = settings.option(_D.episodes, at_least(1), "train.episodes of every learner (null: "
-                                           "the task's)")
+    episodes: int | None = settings.option(_D.episodes, at_least(1), "train.episodes of every tabular learner "
+                                           "(null: the task's; ppo trains its own steps)")
     mpc: int = settings.option(_D.mpc_systems, at_least(1), "cages or farms MPC runs on (the first ones)")
 
 

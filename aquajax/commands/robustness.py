@@ -9,8 +9,9 @@ measured each day (a deep learner's run: each seed's deterministic network,
 ``policy_params.npz``, observing its own cage); each table also inside the shield, as
 ``aquajax-advise`` deploys it (``q_shield_seed<i>``: every day the allowed actions are those whose
 level, held to the next weighing every ``shield.every`` steps, keeps the nominal model's fish
-within ``shield.band`` of the reference there; none allowed: the fine DP's; ``shield=false``
-leaves these rows out), and the baselines recomputed on the run's nominal
+within ``shield.band`` of the reference there; none allowed: the fine DP's; a network's,
+``<learner>_shield_seed<i>``: its own controls while they keep the fish in the band, else the fine
+DP's; ``shield=false`` leaves these rows out), and the baselines recomputed on the run's nominal
 model: the oracle's open-loop schedule, MPC re-planning every day from the
 measured weight with the nominal model, the DP and searched tables, the
 fine-grid DP's value function, the farm feeding table, the constant
@@ -94,7 +95,7 @@ class Settings:
     truth: str | None = settings.option(None, help="the growth preset the fish grow by (null: the run's model); "
                                         "the policies plan with the run's", choices=sorted(growth.PRESETS))
     shield: bool = settings.option(True, help="also roll out each table inside the shield, as aquajax-advise "
-                                   "deploys it (q_shield_seed<i>; a deep learner's networks are not shielded here)")
+                                   "deploys it (q_shield_seed<i>; a deep learner's networks: <learner>_shield_seed<i>)")
     band: float = settings.option(shielding.BAND, within(0, 1, "()"), "the shield's band: relative distance to the "
                                   "reference allowed at the next weighing", key="shield.band")
     every: int = settings.option(shielding.EVERY, at_least(1, " steps"), "steps between the weighings the shield "

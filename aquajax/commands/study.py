@@ -86,8 +86,9 @@ def _jobs(mdp: str, experiments: list[str], overrides: list[str]) -> list[study.
             cfg = config.compose(job_overrides)
             setup = config.resolve(cfg)
             if setup.deep is not None:
-                raise ValueError(f"learner={setup.learner}: aquajax-study trains tables together; a deep learner "
-                                 f"trains with aquajax-train learner={setup.learner}")
+                raise ValueError(f"learner={setup.learner}: aquajax-study trains tables together; a deep "
+                                 f"learner sweeps with aquajax-train -m learner={setup.learner} KEY=A,B "
+                                 "(docs/configuration.md)")
             jobs.append(study.Job(experiment, tuple(job_overrides), subdir, cfg, setup))
     return jobs
 

@@ -5,7 +5,8 @@ weighing, bring the model's fish within ``band`` of the reference there. The tab
 stands if allowed; else the allowed action it values most ("restricted"); if none is allowed, a
 fallback policy's controls ("fallback"). ``aquajax-advise``, ``aquajax-farms`` and
 ``aquajax-robustness`` share :func:`controls`; :func:`rollout` is a shielded table acting every day
-on the measured weight, predicting with the model it was given (not the plant's).
+on the measured weight, predicting with the model it was given (not the plant's). A network's
+controls are kept or replaced by the fallback's (:func:`held_or_fallback`).
 """
 
 from __future__ import annotations
@@ -68,6 +69,18 @@ def controls(q_row: jax.Array, action: jax.Array, state: env.EnvState, fallback,
     some = inside.any()
     kind = jnp.where(inside[action], 0, jnp.where(some, 1, 2))
     return jnp.where(some, f, f_back), jnp.where(some, T, T_back), kind, jnp.where(some, chosen, -1)
+
+
+def held_or_fallback(f, T, state: env.EnvState, fallback, model: env.EnvParams, cfg: env.EnvConfig, steps: int,
+                     n: jax.Array, target: jax.Array, band: float):
+    """A policy's own controls inside the band (pure; jittable): (f, T, kind). ``(f, T)`` stand if,
+    held for ``n`` steps (at most the static ``steps``), they bring the model's fish within ``band``
+    of ``target`` g (kind 0); else ``fallback(state) -> (f, T)``'s (2). A network has no values to
+    rank other actions by, so it has no "restricted" kind."""
+    w_next = predicted(state, f, T, held(f, T), model, cfg, steps, n)
+    inside = jnp.abs(w_next - target) <= band * target
+    f_back, T_back = fallback(state)
+    return jnp.where(inside, f, f_back), jnp.where(inside, T, T_back), jnp.where(inside, 0, 2)
 
 
 def steps_to_weighing(t: jax.Array, every: int, horizon: int) -> jax.Array:

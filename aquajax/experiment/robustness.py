@@ -32,7 +32,7 @@ REPORTED = ("mape", "final_weight", "total_food", "fcr")
 
 WITHIN = 0.05  # a cage "reaches the target" when its final weight is within 5 % of the reference's
 
-SHIELDED = "q_shield"  # the shielded tables' rows: q_shield_seed<i>
+SHIELDED = "q_shield"  # the shielded tables' rows: q_shield_seed<i> (a deep learner's: <learner>_shield_seed<i>)
 
 
 class Shield(NamedTuple):
@@ -93,7 +93,8 @@ def policies(setup: config.Setup, learnt, options: suite.Options | None = None, 
     (each seed's deterministic policy, observing the cage it is in). The baselines of
     ``options.names`` are recomputed on the setup's nominal model first (once; reuse the result
     across scenarios). With ``shield``, each table also deployed inside it (``q_shield_seed<i>``,
-    falling back to the fine DP solved on the nominal model).
+    falling back to the fine DP solved on the nominal model), and each network
+    (``<learner>_shield_seed<i>``: its controls kept while they stay in the band, else the fine DP's).
     """
     # MPC's L-BFGS solves go one system after the other: batched, their nested while loops run every
     # system until the slowest is done, several times slower (aquajax.baselines.suite).
@@ -101,15 +102,36 @@ def policies(setup: config.Setup, learnt, options: suite.Options | None = None, 
             for name, fn in _policies(setup, learnt, options, shield).items()}
 
 
-def _deep_policies(setup: config.Setup, found) -> dict:
-    """``<learner>_seed<i>`` -> each seed's deterministic deep policy on a plant."""
+def _deep_policies(setup: config.Setup, found, fallback=None, shield: Shield | None = None) -> dict:
+    """``<learner>_seed<i>`` -> each seed's deterministic deep policy on a plant; with ``shield``
+    also ``<learner>_shield_seed<i>``, the same inside it, predicting with the nominal model."""
     from aquajax.learners.deep import deeprl
+
+    nominal, cfg, fish = setup.params.env, setup.static.env, found.fish
 
     def one(i):
         params = jax.tree_util.tree_map(lambda x: x[i], found.params)
-        return lambda plant: _score(deeprl.rollout(found.algo, params, found.fish, plant))
+        return lambda plant: _score(deeprl.rollout(found.algo, params, fish, plant))
 
-    return {f"{setup.learner}_seed{i}": one(i) for i in range(setup.seeds)}
+    def shielded(i):
+        act = deeprl.deterministic_act(found.algo, jax.tree_util.tree_map(lambda x: x[i], found.params))
+
+        def on(plant):
+            def decide(memory, state):
+                f, T = fish.controls(act(fish.observe_state(state, plant)), state, plant)
+                n = shielding.steps_to_weighing(state.t, shield.every, cfg.horizon)
+                f, T, _ = shielding.held_or_fallback(f, T, state, fallback, nominal, cfg, shield.every, n,
+                                                     nominal.w_ref[state.t + n], shield.band)
+                return memory, f, T
+
+            return _score(evaluate.control_rollout(decide, None, plant, cfg)[0])
+
+        return on
+
+    out = {f"{setup.learner}_seed{i}": one(i) for i in range(setup.seeds)}
+    if shield is not None:
+        out.update({f"{setup.learner}_shield_seed{i}": shielded(i) for i in range(setup.seeds)})
+    return out
 
 
 def _shielded_policy(q: np.ndarray, setup: config.Setup, fallback, shield: Shield):
@@ -123,20 +145,20 @@ def _shielded_policy(q: np.ndarray, setup: config.Setup, fallback, shield: Shiel
 def _policies(setup: config.Setup, learnt, options: suite.Options | None, shield: Shield | None) -> dict:
     options = setup.baselines if options is None else options
     nominal, cfg, grid = setup.params.env, setup.static.env, setup.static.grid
-    shielded = shield is not None and setup.deep is None
+    shielded = shield is not None
     solved = tuple(n for n in options.names if n != "mpc")
     solved += (shielding.FALLBACK,) if shielded and shielding.FALLBACK not in solved else ()
     found = suite.run(options._replace(names=solved),
                       jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], nominal),
                       jnp.asarray(setup.params.agent.gamma)[None], cfg, grid,
                       setup.static.episode_end, setup.static.max_steps)
+    fallback = dp.fine_rule(suite.fine_solution(found[shielding.FALLBACK]), nominal, cfg) if shielded else None
     if setup.deep is not None:
-        out = _deep_policies(setup, learnt)
+        out = _deep_policies(setup, learnt, fallback, shield)
     else:
         tables = np.asarray(learnt)
         out = {f"q_seed{i}": _learnt_policy(q, setup) for i, q in enumerate(tables)}
         if shielded:
-            fallback = dp.fine_rule(suite.fine_solution(found[shielding.FALLBACK]), nominal, cfg)
             out.update({f"{SHIELDED}_seed{i}": _shielded_policy(q, setup, fallback, shield)
                         for i, q in enumerate(tables)})
     found = {name: result for name, result in found.items() if name in options.names}
@@ -242,7 +264,8 @@ def summarise(outcome: Outcome, target: float) -> dict:
 
 def family(name: str) -> str | None:
     """The family of a learnt policy's row (``q`` for ``q_seed3``, ``q_shield`` for
-    ``q_shield_seed3``, ``ppo`` for ``ppo_seed0``); None for a baseline's."""
+    ``q_shield_seed3``, ``ppo`` for ``ppo_seed0``, ``ppo_shield`` for ``ppo_shield_seed0``); None
+    for a baseline's."""
     head, _, tail = name.rpartition("_seed")
     return head if head and tail.isdigit() else None
 
@@ -252,7 +275,7 @@ def over_seeds(rows: dict[str, dict], shielded: bool = False) -> dict | None:
     the seeds: the median over the seeds of each seed's median and 95th percentile MAPE, share
     within 5 % and median feed, with the smallest and largest seed's; None without such rows."""
     seeds = [r for name, r in rows.items()
-             if family(name) is not None and (family(name) == SHIELDED) == shielded]
+             if family(name) is not None and family(name).endswith("_shield") == shielded]
     if not seeds:
         return None
     figures = {"mape_p50": [r["mape"]["p50"] for r in seeds], "mape_p95": [r["mape"]["p95"] for r in seeds],

@@ -2,8 +2,9 @@
 
 Each farm's true coefficients, stocking weight and water are a disturbance draw; the farmer sees
 the fish only through sampled weighings, gives rations in grams on its estimate, and every
-strategy (the tables as they deploy, shielded, learning across seasons; MPC nominal and
-recalibrated; the yardsticks) is judged on the last season. The command's docstring
+strategy (the tables as they deploy, shielded, learning across seasons; a deep learner's
+networks, alone and shielded; MPC nominal and recalibrated; the yardsticks) is judged on the last
+season. The command's docstring
 (:mod:`aquajax.commands.farms`) describes the strategies and settings.
 """
 
@@ -12,7 +13,7 @@ from __future__ import annotations
 import math
 import time
 from functools import partial
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -30,15 +31,13 @@ from aquajax.tabular import discretise, policy
 Array = jax.Array
 
 
-STRATEGIES = ("table", "table_shield", "table_online", "table_online_shield", "table_dyna", "table_dyna_shield",
-              "mpc", "mpc_recalibrated", "feedback", "inverse", "inverse_recalibrated", "dp_fine")
+TABLES = ("table", "table_shield", "table_online", "table_online_shield", "table_dyna", "table_dyna_shield")
+NETWORKS = ("network", "network_shield")  # a deep learner's run: each farm's seed's network, alone and shielded
+YARDSTICKS = ("mpc", "mpc_recalibrated", "feedback", "inverse", "inverse_recalibrated", "dp_fine")
+STRATEGIES = (*TABLES, *NETWORKS, *YARDSTICKS)
 LEARNING = ("table_online", "table_online_shield", "table_dyna", "table_dyna_shield")  # tables that learn on the farm
 RECALIBRATED = ("mpc_recalibrated", "inverse_recalibrated")  # act on the model refitted every `recalibrate` days
-
-
 SOLVED_FIRST = ("feedback", "dp_fine")  # strategies whose baseline is solved on the nominal model first
-
-
 
 
 class Options(NamedTuple):
@@ -57,7 +56,8 @@ class Options(NamedTuple):
     alpha: float | None = None  # online learning's step; None: the run's agent.alpha
     seasons: int = 1  # seasons the learning tables learn through (each farm keeps its table); the last is judged
     unvisited: str | None = None  # what a table deploys where nothing was learnt (policy.RULES); None: the run's
-    strategies: tuple[str, ...] = STRATEGIES
+    strategies: tuple[str, ...] | None = None  # None: every strategy of the run (its tables' or its networks') and
+    # every yardstick
     truth: str | None = None  # the growth preset the farms' fish grow by (growth.PRESETS); None: the run's model
 
 
@@ -72,6 +72,7 @@ class Farm(NamedTuple):
     q: Array  # (S, A), the farm's table ((1, 1) for strategies without one)
     actions: Array  # (S,), the action the table deploys in each state
     key: Array  # PRNG key of the weighings
+    policy: Any = ()  # the farm's network (deeprl.policy_of's leaves) for NETWORKS, else empty
 
 
 class Day(NamedTuple):
@@ -108,13 +109,29 @@ def check(options: Options, setup: config.Setup | None = None) -> None:
         raise ValueError(f"unvisited={options.unvisited!r} is unknown; allowed: {list(policy.RULES)}")
     if options.truth is not None and options.truth not in growth.PRESETS:
         raise ValueError(f"truth={options.truth!r} is unknown; allowed: {sorted(growth.PRESETS)}")
-    unknown = [s for s in options.strategies if s not in STRATEGIES]
-    if unknown or not options.strategies:
+    unknown = [s for s in options.strategies or () if s not in STRATEGIES]
+    if unknown or options.strategies == ():
         raise ValueError(f"strategies={','.join(unknown)} unknown; allowed: {','.join(STRATEGIES)}")
+    if setup is not None:
+        strategies_of(setup, options)
     step_days = 1.0 if setup is None else float(np.asarray(setup.params.env.step_days))
     if step_days != 1.0:
         raise ValueError(f"the run decides every env.step_days={step_days:g} days; simulated farms need "
                          f"daily decisions")
+
+
+def strategies_of(setup: config.Setup, options: Options) -> tuple[str, ...]:
+    """The strategies simulated on ``setup``'s run: ``options.strategies``, or (None) the run's own
+    policies' (:data:`TABLES` of a tabular run, :data:`NETWORKS` of a deep learner's) and every
+    yardstick; ValueError (one line) for a strategy of the other kind of run."""
+    own, other = (NETWORKS, TABLES) if setup.deep is not None else (TABLES, NETWORKS)
+    if options.strategies is None:
+        return tuple(s for s in STRATEGIES if s not in other)
+    wrong = [s for s in options.strategies if s in other]
+    if wrong:
+        kind = f"learner={setup.learner}'s networks" if setup.deep is not None else "tables"
+        raise ValueError(f"strategies={','.join(wrong)}: the run holds {kind}; its own strategies: {','.join(own)}")
+    return options.strategies
 
 
 def weigh(key: Array, w: Array, n: int, cv: float) -> tuple[Array, Array]:
@@ -125,8 +142,9 @@ def weigh(key: Array, w: Array, n: int, cv: float) -> tuple[Array, Array]:
     return fish.mean(), fish.std(ddof=1)
 
 
-def _rules(setup: config.Setup, found: dict, band: float):
-    """Name -> decide(farm, estimated state, model) -> (f, T, shield kind) of every strategy."""
+def _rules(setup: config.Setup, found: dict, band: float, networks=None):
+    """Name -> decide(farm, estimated state, model) -> (f, T, shield kind) of every strategy
+    (``networks``: a deep learner's :class:`aquajax.experiment.deeprun.Policies`, for :data:`NETWORKS`)."""
     cfg, grid, options = setup.static.env, setup.static.grid, setup.baselines
     fallback = (dp.fine_rule(suite.fine_solution(found[shielding.FALLBACK]), setup.params.env, cfg)
                 if shielding.FALLBACK in found else None)
@@ -159,7 +177,22 @@ def _rules(setup: config.Setup, found: dict, band: float):
     def fine(carry, state, model):
         return (*fallback(state), none)
 
-    return {"table": table, "table_shield": shielded, "table_online": table, "table_online_shield": shielded,
+    def network(carry: Farm, state, model):  # the network observes the estimate in the model's water
+        from aquajax.learners.deep import deeprl
+
+        act = deeprl.deterministic_act(networks.algo, carry.policy)
+        return (*networks.fish.controls(act(networks.fish.observe_state(state, model)), state, model), none)
+
+    def network_shielded(carry: Farm, state, model):
+        f, T, _ = network(carry, state, model)
+        every = carry.grams.shape[0]
+        n = shielding.steps_to_weighing(state.t, every, cfg.horizon)
+        f, T, kind = shielding.held_or_fallback(f, T, state, fallback, model, cfg, every, n,
+                                                model.w_ref[state.t + n], band)
+        return f, T, kind.astype(jnp.int32)
+
+    return {"network": network, "network_shield": network_shielded,
+            "table": table, "table_shield": shielded, "table_online": table, "table_online_shield": shielded,
             "table_dyna": table, "table_dyna_shield": shielded,
             "mpc": mpc, "mpc_recalibrated": mpc, "feedback": weighing, "inverse": one_step,
             "inverse_recalibrated": one_step, "dp_fine": fine}
@@ -209,11 +242,12 @@ def _day(carry: Farm, t: Array, plant: env.EnvParams, model: env.EnvParams, deci
               shield=kind)
     last = feedback.Weighing(w=jnp.where(due, mean, carry.last.w), t=jnp.where(due, fish_next.t, carry.last.t))
     carry = Farm(fish=fish_next, w_hat=jnp.where(due, mean, guess.w), last=last, grams=grams_log, temps=temps_log,
-                 q=q, actions=actions, key=key)
+                 q=q, actions=actions, key=key, policy=carry.policy)
     return carry, day
 
 
-def stocked(key: Array, plant: env.EnvParams, q: Array, actions: Array, options: Options) -> tuple[Farm, Array]:
+def stocked(key: Array, plant: env.EnvParams, q: Array, actions: Array, options: Options,
+            policy: Any = ()) -> tuple[Farm, Array]:
     """A farm on stocking day, its fish weighed (the estimate is that weighing); and the weighing's
     standard deviation, g."""
     _, fish = env.reset(None, plant)
@@ -221,7 +255,7 @@ def stocked(key: Array, plant: env.EnvParams, q: Array, actions: Array, options:
     mean, sd = weigh(sub, fish.w, options.n_weighed, options.cv)
     zeros = jnp.zeros(options.every, jnp.float32)
     return Farm(fish=fish, w_hat=mean, last=feedback.Weighing(w=mean, t=jnp.int32(0)), grams=zeros, temps=zeros,
-                q=q, actions=actions, key=key), sd
+                q=q, actions=actions, key=key, policy=policy), sd
 
 
 def _segment(name: str, setup: config.Setup, rules: dict, options: Options, alpha: float, length: int):
@@ -289,12 +323,13 @@ def _lengths(name: str, options: Options, horizon: int) -> list[int]:
 
 
 def _season(name: str, keys: Array, plants: env.EnvParams, q: Array, actions: Array, setup: config.Setup,
-            rules: dict, options: Options, alpha: float) -> tuple[Farm, Day, np.ndarray, env.EnvParams, int]:
-    """One season of strategy ``name`` on ``plants`` (N farms): the last day's farms, the days
-    (N, horizon) NumPy leaves, the stocking weighings (N, 2: mean, sd), the final models and how
-    many refits the calibration refused."""
+            rules: dict, options: Options, alpha: float,
+            policy: Any = ()) -> tuple[Farm, Day, np.ndarray, env.EnvParams, int]:
+    """One season of strategy ``name`` on ``plants`` (N farms; ``policy``: each farm's network, for
+    :data:`NETWORKS`): the last day's farms, the days (N, horizon) NumPy leaves, the stocking
+    weighings (N, 2: mean, sd), the final models and how many refits the calibration refused."""
     n, horizon = len(keys), setup.static.env.horizon
-    carry, sd = jax.vmap(partial(stocked, options=options))(keys, plants, q, actions)
+    carry, sd = jax.vmap(partial(stocked, options=options))(keys, plants, q, actions, policy=policy)
     firsts = np.stack([np.asarray(carry.w_hat), np.asarray(sd)], axis=1)
     models = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x), (n, *jnp.shape(x))), setup.params.env)
     lengths = _lengths(name, options, horizon)
@@ -317,14 +352,17 @@ def _scores(days: Day, plants: env.EnvParams, setup: config.Setup) -> dict:
     return {k: np.asarray(v) for k, v in found.items()}
 
 
-def simulate(setup: config.Setup, q_tables: np.ndarray, scenario: disturbance.Scenario,
+def simulate(setup: config.Setup, learnt, scenario: disturbance.Scenario,
              options: Options) -> tuple[dict, env.EnvParams]:
-    """Every strategy of ``options`` on the simulated farms: (name -> :class:`Result`), and the
-    farms' plants. Every strategy is judged on the last season's weighings; the learning tables
-    learn through the ``seasons`` before it, each farm keeping its table. With ``options.truth``
-    the fish grow by that growth preset (the scenario's draws on top); the strategies still plan,
-    estimate and recalibrate from the run's model."""
+    """Every strategy of ``options`` (:func:`strategies_of`) on the simulated farms: (name ->
+    :class:`Result`), and the farms' plants. ``learnt``: the run's (seeds, S, A) tables, or a deep
+    learner's :class:`aquajax.experiment.deeprun.Policies`; farm i uses seed i mod seeds. Every
+    strategy is judged on the last season's weighings; the learning tables learn through the
+    ``seasons`` before it, each farm keeping its table. With ``options.truth`` the fish grow by
+    that growth preset (the scenario's draws on top); the strategies still plan, estimate and
+    recalibrate from the run's model."""
     check(options, setup)
+    strategies = strategies_of(setup, options)
     if options.unvisited is not None:
         setup = setup._replace(unvisited=options.unvisited)
         config.check_warm_start(setup, "unvisited")  # a warm-started table deploys its argmax
@@ -332,28 +370,35 @@ def simulate(setup: config.Setup, q_tables: np.ndarray, scenario: disturbance.Sc
     key = jax.random.PRNGKey(options.seed)
     truth = None if options.truth is None else growth.preset(options.truth)
     plants = disturbance.draw(key, robustness.with_truth(nominal, truth), scenario, options.farms, cfg.system)
-    wanted = {shielding.FALLBACK if "shield" in s else s for s in options.strategies}
+    wanted = {shielding.FALLBACK if "shield" in s else s for s in strategies}
     found = advice.solved(setup, nominal, tuple(n for n in suite.NAMES if n in wanted and n in SOLVED_FIRST))
-    rules = _rules(setup, found, options.band)
-    tables = jnp.asarray(np.asarray(q_tables)[np.arange(options.farms) % len(q_tables)])
+    deep = setup.deep is not None
+    rules = _rules(setup, found, options.band, learnt if deep else None)
+    if deep:
+        seeds = len(jax.tree_util.tree_leaves(learnt.params)[0])
+        networks = jax.tree_util.tree_map(lambda x: jnp.asarray(np.asarray(x)[np.arange(options.farms) % seeds]),
+                                          learnt.params)
+    else:
+        tables = jnp.asarray(np.asarray(learnt)[np.arange(options.farms) % len(learnt)])
     alpha = float(setup.params.agent.alpha) if options.alpha is None else options.alpha
     out = {}
-    for name in options.strategies:
+    for name in strategies:
         n = options.mpc_farms if name.startswith("mpc") else options.farms
         if n == 0:
             continue
         farms_n = jax.tree_util.tree_map(lambda x, n=n: x[:n], plants)
-        if name.startswith("table"):
+        if name in TABLES:
             q = tables[:n]
             actions = jax.vmap(lambda t: robustness.deployed_actions(t, setup))(q)
         else:
             q, actions = jnp.zeros((n, 1, 1), jnp.float32), jnp.zeros((n, 1), jnp.int32)
+        policy = jax.tree_util.tree_map(lambda x, n=n: x[:n], networks) if name in NETWORKS else ()
         t0 = time.perf_counter()
         by_season = []
         for k in range(options.seasons - (options.seasons if name in LEARNING else 1), options.seasons):
             keys = jax.random.split(jax.random.fold_in(key, 1 + k), options.farms)[:n]  # the same for every strategy
             carry, days, firsts, models, refused = _season(name, keys, farms_n, q, actions, setup, rules, options,
-                                                           alpha)
+                                                           alpha, policy)
             q, actions = carry.q, carry.actions  # a learning table goes on learning next season
             by_season.append(_scores(days, farms_n, setup))
         outcome = robustness.Outcome(by_season[-1], time.perf_counter() - t0, n)

@@ -3,12 +3,12 @@
 A cell is one (task, policy): the median and 5-95 % range of MAPE over the task's systems, the
 median feed and FCR, the share within 5 % of the target final weight, and the seconds it took.
 A learner's cell trains ``seeds`` runs with the task's ``train`` overrides and judges their
-tables, pooled (on farms: farm i uses seed i mod seeds); ``<learner>+shield`` is the same
-tables inside the shield (computed with it). The yardsticks (every baseline on a ``cages``
-task; MPC, recalibrated MPC, the chart with weighings, the inverses and the fine DP on a
-``farms`` task) are solved on the task's nominal model. A cell already written for the same
-task version, aquajax version and settings is read back, not recomputed, so adding a learner
-computes only its cells.
+tables (the deep learner, ``ppo``: their networks), pooled (on farms: farm i uses seed i mod
+seeds); ``<learner>+shield`` is the same policies inside the shield (computed with it). The
+yardsticks (every baseline on a ``cages`` task; MPC, recalibrated MPC, the chart with
+weighings, the inverses and the fine DP on a ``farms`` task) are solved on the task's nominal
+model. A cell already written for the same task version, aquajax version and settings is read
+back, not recomputed, so adding a learner computes only its cells.
 """
 
 from __future__ import annotations
@@ -36,8 +36,8 @@ class Settings(NamedTuple):
 
 
 def learner_names() -> tuple[str, ...]:
-    """The tabular learners (each a cell, and its shielded tables another)."""
-    return learners.NAMES
+    """The learners, tabular and deep (each a cell, and its shielded policies another)."""
+    return (*learners.NAMES, *learners.DEEP)
 
 
 def yardsticks(task: tasks.Task) -> tuple[str, ...]:
@@ -60,7 +60,8 @@ def _key(task: tasks.Task, settings: Settings) -> dict:
 
 
 def _setup(task: tasks.Task, learner: str, settings: Settings) -> config.Setup:
-    extra = [] if settings.episodes is None else [f"train.episodes={settings.episodes}"]
+    tables = learner not in learners.DEEP  # a deep learner's length is its own (learner.rejax.total_timesteps)
+    extra = [f"train.episodes={settings.episodes}"] if settings.episodes is not None and tables else []
     return config.resolve(config.compose([*task.train, f"learner={learner}", f"train.seeds={settings.seeds}",
                                           "baselines=[]", "output.progress=false", *extra]))
 
@@ -79,32 +80,49 @@ def _pooled(outcomes: dict, prefix: str) -> robustness.Outcome:
     return robustness.Outcome(metrics, sum(o.seconds for o in rows), sum(o.cages for o in rows))
 
 
-def _judged(task: tasks.Task, setup: config.Setup, q: np.ndarray, names: tuple[str, ...], shield: bool,
+def _trained(setup: config.Setup):
+    """A learner's policies trained on ``setup``: (seeds, S, A) tables, or a deep learner's
+    :class:`aquajax.experiment.deeprun.Policies`."""
+    if setup.deep is not None:
+        from aquajax.experiment import deeprun
+
+        return deeprun.run(setup, progress=False)[2]
+    (result,), _ = pipeline.run(setup, progress=False)
+    return np.asarray(result.q)
+
+
+def _judged(task: tasks.Task, setup: config.Setup, learnt, names: tuple[str, ...], shield: bool,
             settings: Settings) -> dict[str, tuple[robustness.Outcome, float]]:
-    """(outcome, target) of the tables ``q`` (``q_seed`` and, with ``shield``, ``q_shield``) and of
-    the yardsticks ``names`` on ``task``'s systems."""
+    """(outcome, target) of the learnt policies (``q`` and, with ``shield``, ``q_shield``): tables
+    (seeds, S, A), none if (0, S, A), or a deep learner's networks; and of the yardsticks ``names``
+    on ``task``'s systems."""
     from aquajax.farm import seasons
 
+    deep = setup.deep is not None
     judge = task.judge
     scenario = config.scenario(judge.get("disturbance", "none"), judge.get("scenario") or {})
     target = float(np.asarray(setup.params.env.w_ref)[setup.static.env.horizon])
     if judge["kind"] == "cages":
         mpc = settings.mpc_systems if "mpc" in names else 0
-        fns = robustness.policies(setup, q, setup.baselines._replace(names=names),
+        fns = robustness.policies(setup, learnt, setup.baselines._replace(names=names),
                                   robustness.Shield() if shield else None)
         outcomes, _ = robustness.evaluate_policies(setup, fns, scenario, judge["cages"], judge["seed"],
                                                    min(mpc, judge["cages"]))
         found = {name: o for name, o in outcomes.items() if robustness.family(name) is None}
-        if len(q):
-            found["q"] = _pooled(outcomes, "q")
+        if deep or len(learnt):
+            prefix = setup.learner if deep else "q"
+            found["q"] = _pooled(outcomes, prefix)
             if shield:
-                found["q_shield"] = _pooled(outcomes, robustness.SHIELDED)
+                found["q_shield"] = _pooled(outcomes, prefix + "_shield")
         return {name: (o, target) for name, o in found.items()}
-    strategies = (*(("table", "table_shield") if len(q) else ()), *names)
+    own = seasons.NETWORKS if deep else seasons.TABLES[:2]  # the policies alone and shielded
+    strategies = (*(own if deep or len(learnt) else ()), *names)
     fields = {k: judge[k] for k in ("farms", "every", "n_weighed", "cv", "seed", "truth") if k in judge}
     options = seasons.Options(**fields, strategies=strategies, mpc_farms=settings.mpc_systems)
-    found, _ = seasons.simulate(setup, q if len(q) else np.zeros((1, *q.shape[1:]), np.float32), scenario, options)
-    rename = {"table": "q", "table_shield": "q_shield"}
+    if not deep and not len(learnt):
+        learnt = np.zeros((1, *learnt.shape[1:]), np.float32)
+    found, _ = seasons.simulate(setup, learnt, scenario, options)
+    rename = dict(zip(own, ("q", "q_shield"), strict=True))
     return {rename.get(name, name): (result.outcome, target) for name, result in found.items()}
 
 
@@ -135,9 +153,9 @@ def compute(task: tasks.Task, wanted: tuple[str, ...], out: Path, settings: Sett
         log(f"[aquajax] leaderboard: {task.name} v{task.version}: training {learner} ({settings.seeds} seeds)")
         t0 = time.perf_counter()
         setup = _setup(task, learner, settings)
-        (result,), _ = pipeline.run(setup, progress=False)
+        learnt = _trained(setup)
         trained = time.perf_counter() - t0
-        judged = _judged(task, setup, np.asarray(result.q), (), learner + SHIELDED in missing, settings)
+        judged = _judged(task, setup, learnt, (), learner + SHIELDED in missing, settings)
         for policy, name in ((learner, "q"), (learner + SHIELDED, "q_shield")):
             if policy in missing:
                 outcome, target = judged[name]

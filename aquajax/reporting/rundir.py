@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aquajax import config, learners
+from aquajax import config
 from aquajax.experiment import pipeline
 from aquajax.reporting import io, report
 from aquajax.sim import forcing
@@ -54,15 +54,6 @@ def load_run(run_dir: Path):
         return setup, deeprun.load(run_dir / deeprun.POLICY_FILE, setup)
     with np.load(run_dir / "q_tables.npz") as data:
         return setup, data["q"]
-
-
-def load_tables(run_dir: Path, command: str) -> tuple[config.Setup, np.ndarray]:
-    """:func:`load_run` of a tabular run; one-line ValueError naming ``command`` for a deep learner's."""
-    setup, learnt = load_run(run_dir)
-    if setup.deep is not None:
-        raise ValueError(f"{run_dir} holds learner={setup.learner}'s networks; {command} reads a run's tables "
-                         f"(learner={'|'.join(learners.NAMES)})")
-    return setup, learnt
 
 
 RUN_RECORD = "run.json"  # fingerprint and status of the run directory's results
