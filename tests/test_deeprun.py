@@ -218,6 +218,10 @@ def test_a_deep_runs_networks_advise_todays_ration(ppo_run):
         assert today["policies"][f"ppo_seed{i}"]["feeding_level"] == pytest.approx(float(f))
     shielded = advice.advise(setup, found, model, day=30, weight=40.0, shield=advice.Shield(band=1e-4))
     assert all(shielded["policies"][f"ppo_seed{i}"]["shield"] == "fallback" for i in range(2))
+    loose = advice.advise(setup, found, model, day=30, weight=40.0, shield=advice.Shield(band=0.99))
+    for i in range(2):  # a band nothing leaves: each network's own level
+        row = loose["policies"][f"ppo_seed{i}"]
+        assert row["shield"] is None and row["feeding_level"] == today["policies"][f"ppo_seed{i}"]["feeding_level"]
     with pytest.raises(ValueError, match="which advise without them"):
         advise_command.run(ppo_run, advise_command.Settings(day=30, weight=40.0, records="farm.csv"))
     found_cli = advise_command.run(ppo_run, advise_command.Settings(day=30, weight=40.0))

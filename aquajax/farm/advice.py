@@ -187,10 +187,10 @@ def advise(setup: config.Setup, q_tables, model: env.EnvParams, day: int, weight
             note = "the fallback's action" if acted == "fallback" else _table_note(q_tables[i], setup, s, action,
                                                                                     weight)
         elif setup.deep is not None and name.startswith(f"{setup.learner}_seed") and shield.on:
-            predict = jax.jit(shielding.predicted, static_argnums=(3, 5, 6))
-            held = float(predict(state, f, T, shielding.held(f, T), model, cfg, steps))
-            if abs(held / target - 1) > shield.band:  # the network's level leaves the band: the fallback's
-                f, T = deciders[shield.fallback](state)
+            keep = jax.jit(shielding.held_or_fallback, static_argnums=(3, 5, 6, 9))
+            f, T, kind = keep(f, T, state, deciders[shield.fallback], model, cfg, steps, jnp.int32(steps),
+                              jnp.float32(target), shield.band)
+            if int(kind) == 2:  # the network's level leaves the band: the fallback's
                 acted, then, note = "fallback", deciders[shield.fallback], "the fallback's action"
             else:
                 then = shielding.held(f, T)
