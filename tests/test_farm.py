@@ -342,6 +342,30 @@ def test_the_recalibrated_inverse_on_a_farm_that_is_the_model_is_the_inverse(run
     assert found["inverse_recalibrated"].refits_refused == 0
 
 
+def test_a_growth_bias_follows_the_weighings_within_its_range():
+    """Growth as expected leaves the bias; a weighing showing half (twice) the expected growth moves
+    it by 0.5 (2) to the step's power; no growth expected leaves it; the range bounds it."""
+    one = jnp.float32(1.0)
+    assert float(seasons.learnt_bias(one, 100.0, 110.0, 110.0, 0.5)) == pytest.approx(1.0)
+    assert float(seasons.learnt_bias(one, 100.0, 110.0, 105.0, 0.5)) == pytest.approx(0.5**0.5)
+    assert float(seasons.learnt_bias(jnp.float32(1.5), 100.0, 110.0, 120.0, 1.0)) == pytest.approx(3.0)
+    assert float(seasons.learnt_bias(jnp.float32(1.5), 100.0, 100.0, 120.0, 1.0)) == pytest.approx(1.5)
+    low, high = seasons.BIAS_RANGE
+    assert float(seasons.learnt_bias(jnp.float32(3.0), 100.0, 110.0, 200.0, 1.0)) == pytest.approx(high)
+    assert float(seasons.learnt_bias(one, 100.0, 110.0, 90.0, 1.0)) == pytest.approx(low)
+
+
+@pytest.mark.slow  # two strategies on 2 farms: make test-all
+def test_the_biased_inverse_on_a_farm_seen_exactly_is_the_inverse(run_dir):
+    """A residual learner on farms that are the nominal model, weighed exactly: every weighing shows
+    the growth expected, the bias stays 1 and the rations are the inverse's."""
+    setup, q = rundir.load_run(run_dir)
+    options = seasons.Options(farms=2, mpc_farms=0, strategies=("inverse", "inverse_bias"), cv=0.0)
+    found, _ = seasons.simulate(setup, q, config.scenario("none"), options)
+    np.testing.assert_allclose(found["inverse_bias"].days.ration, found["inverse"].days.ration, rtol=1e-5)
+    np.testing.assert_allclose(found["inverse_bias"].days.w_hat, found["inverse"].days.w_hat, rtol=1e-5)
+
+
 def test_the_model_based_update_backs_up_every_action_with_the_farms_growth(run_dir):
     """One logged day of a farm that is the model: its growth bias is 1, the fed action's entry is
     Q-learning's step on the model's transition, every other action of the state is re-valued with

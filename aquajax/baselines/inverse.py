@@ -45,12 +45,14 @@ def _next_reference(t: Array, params: env.EnvParams) -> Array:
     return params.w_ref[jnp.minimum(t + 1, params.w_ref.shape[-1] - 1)]
 
 
-def grid_action(state: env.EnvState, params: env.EnvParams, config: env.EnvConfig) -> Array:
+def grid_action(state: env.EnvState, params: env.EnvParams, config: env.EnvConfig, bias: Array | None = None) -> Array:
     """The action (int32) whose one-step prediction by ``params`` from ``state`` is nearest the
-    reference's next weight; the least feed among equals."""
+    reference's next weight; the least feed among equals. With ``bias``, the prediction's growth is
+    scaled by it (``w + bias (w_next - w)``: a farm's growth bias learnt from its weighings)."""
 
     def predicted(action):
-        return env.step(None, state, action, params, config)[1].w
+        w_next = env.step(None, state, action, params, config)[1].w
+        return w_next if bias is None else state.w + bias * (w_next - state.w)
 
     w_next = jax.vmap(predicted)(jnp.arange(config.n_actions, dtype=jnp.int32))
     return jnp.argmin(jnp.abs(w_next - _next_reference(state.t, params))).astype(jnp.int32)

@@ -37,7 +37,10 @@ the maximal ration). Strategies (``strategies=a,b``; default: the run's own and 
 - ``feedback``, ``inverse``, ``dp_fine``: the weighing-driven chart, the one-step inverse and the
   fine DP of the run's baselines, on the estimate;
 - ``inverse_recalibrated``: certainty-equivalent adaptive control: the one-step inverse on the model
-  refitted as for ``mpc_recalibrated`` (on every farm, not only the first ``mpc_farms``).
+  refitted as for ``mpc_recalibrated`` (on every farm, not only the first ``mpc_farms``);
+- ``inverse_bias``: a residual learner: the one-step inverse and the estimate on the model's growth
+  times a per-farm bias, moved at each weighing by (the growth seen / the growth expected) to the
+  power ``bias_step`` (:func:`aquajax.farm.seasons.learnt_bias`).
 
 Every strategy is judged on the last season (the same weighings' noise for all); the tables
 deploy as the run does, or by ``unvisited=argmax|nearest`` (:mod:`aquajax.tabular.policy`). MPC runs on
@@ -145,6 +148,8 @@ class Settings:
                                           "agent.alpha)", key="online.alpha")
     seasons: int = settings.option(_D.seasons, _R["seasons"], "seasons the learning tables learn through; the last "
                                    "is judged")
+    bias_step: float = settings.option(_D.bias_step, _R["bias_step"], "inverse_bias: the power of each weighing's "
+                                       "ratio of seen to expected growth the bias moves by")
     unvisited: str | None = settings.option(_D.unvisited, help="what a table deploys where nothing was learnt "
                                             "(null: the run's)", choices=policy.RULES)
     strategies: tuple[str, ...] | None = settings.option(_D.strategies, help="the strategies simulated (null: the "

@@ -33,11 +33,13 @@ Array = jax.Array
 
 TABLES = ("table", "table_shield", "table_online", "table_online_shield", "table_dyna", "table_dyna_shield")
 NETWORKS = ("network", "network_shield")  # a deep learner's run: each farm's seed's network, alone and shielded
-YARDSTICKS = ("mpc", "mpc_recalibrated", "feedback", "inverse", "inverse_recalibrated", "dp_fine")
-STRATEGIES = (*TABLES, *NETWORKS, *YARDSTICKS)
+MODEL_BASED = ("mpc", "mpc_recalibrated", "feedback", "inverse", "inverse_recalibrated", "inverse_bias", "dp_fine")
+STRATEGIES = (*TABLES, *NETWORKS, *MODEL_BASED)
 LEARNING = ("table_online", "table_online_shield", "table_dyna", "table_dyna_shield")  # tables that learn on the farm
 RECALIBRATED = ("mpc_recalibrated", "inverse_recalibrated")  # act on the model refitted every `recalibrate` days
 SOLVED_FIRST = ("feedback", "dp_fine")  # strategies whose baseline is solved on the nominal model first
+BIASED = ("inverse_bias",)  # plan and estimate with the model's growth times a bias learnt from the weighings
+BIAS_RANGE = (0.25, 4.0)  # the learnt bias, and each weighing's ratio of seen to expected growth, kept in it
 
 
 class Options(NamedTuple):
@@ -55,6 +57,7 @@ class Options(NamedTuple):
     measured_water: bool = True  # the estimate between weighings steps the model in the day's measured water
     alpha: float | None = None  # online learning's step; None: the run's agent.alpha
     seasons: int = 1  # seasons the learning tables learn through (each farm keeps its table); the last is judged
+    bias_step: float = 0.05  # BIASED: each weighing moves the bias by (seen / expected growth) ** bias_step
     unvisited: str | None = None  # what a table deploys where nothing was learnt (policy.RULES); None: the run's
     strategies: tuple[str, ...] | None = None  # None: every strategy of the run (its tables' or its networks') and
     # every yardstick
@@ -73,6 +76,7 @@ class Farm(NamedTuple):
     actions: Array  # (S,), the action the table deploys in each state
     key: Array  # PRNG key of the weighings
     policy: Any = ()  # the farm's network (deeprl.policy_of's leaves) for NETWORKS, else empty
+    bias: Any = 1.0  # () float32: BIASED strategies' growth bias (1: the model's growth)
 
 
 class Day(NamedTuple):
@@ -92,7 +96,8 @@ class Day(NamedTuple):
 # The numbers of Options and the values each may take, written once (aquajax-farms' settings read them).
 OPTION_RULES = {"farms": at_least(1), "seed": at_least(0), "every": at_least(1, " days"), "n_weighed": at_least(2),
                 "cv": within(0, 1, "[)"), "band": within(0, 1, "()"), "recalibrate": at_least(1, " days"),
-                "mpc_farms": at_least(0), "alpha": within(0, 1, "(]"), "seasons": at_least(1)}
+                "mpc_farms": at_least(0), "alpha": within(0, 1, "(]"), "seasons": at_least(1),
+                "bias_step": within(0, 1, "(]")}
 
 
 def check(options: Options, setup: config.Setup | None = None) -> None:
@@ -174,6 +179,9 @@ def _rules(setup: config.Setup, found: dict, band: float, networks=None):
     def one_step(carry, state, model):
         return (*env.controls(inverse.grid_action(state, model, cfg), state, model, cfg), none)
 
+    def biased(carry: Farm, state, model):
+        return (*env.controls(inverse.grid_action(state, model, cfg, carry.bias), state, model, cfg), none)
+
     def fine(carry, state, model):
         return (*fallback(state), none)
 
@@ -195,16 +203,27 @@ def _rules(setup: config.Setup, found: dict, band: float, networks=None):
             "table": table, "table_shield": shielded, "table_online": table, "table_online_shield": shielded,
             "table_dyna": table, "table_dyna_shield": shielded,
             "mpc": mpc, "mpc_recalibrated": mpc, "feedback": weighing, "inverse": one_step,
-            "inverse_recalibrated": one_step, "dp_fine": fine}
+            "inverse_recalibrated": one_step, "inverse_bias": biased, "dp_fine": fine}
+
+
+def learnt_bias(bias: Array, last_w: Array, expected_w: Array, weighed_w: Array, step: float) -> Array:
+    """A growth bias after a weighing: ``bias`` times (the growth the weighing shows since the last
+    one, ``weighed_w - last_w``, over the growth the biased model expected, ``expected_w - last_w``)
+    to the power ``step``, the ratio and the result kept in :data:`BIAS_RANGE`."""
+    low, high = BIAS_RANGE
+    expected = expected_w - last_w
+    ratio = jnp.where(expected > 0, (weighed_w - last_w) / jnp.where(expected > 0, expected, 1.0), 1.0)
+    return jnp.clip(bias * jnp.clip(ratio, low, high) ** step, low, high)
 
 
 def _day(carry: Farm, t: Array, plant: env.EnvParams, model: env.EnvParams, decide, learns: str | None,
-         setup: config.Setup, options: Options, alpha: float):
+         setup: config.Setup, options: Options, alpha: float, biased: bool = False):
     """Day ``t`` of a farm: decide on the estimate, feed the true fish, step the estimate, weigh if
     due (and then learn, for the learning tables: ``learns`` "online", Q-learning on the logged days,
-    or "dyna", :func:`aquajax.farm.online.model_update` on them). ``t`` is the scan's day, the same
-    for every farm, so the weighing and the learning are a ``lax.cond`` that runs on weighing days
-    only, vmapped or not."""
+    or "dyna", :func:`aquajax.farm.online.model_update` on them; ``biased``: the estimate's growth
+    scaled by the farm's bias, learnt at each weighing by :func:`learnt_bias`). ``t`` is the scan's
+    day, the same for every farm, so the weighing and the learning are a ``lax.cond`` that runs on
+    weighing days only, vmapped or not."""
     cfg, every, fish = setup.static.env, options.every, carry.fish
     estimate = fish._replace(w=carry.w_hat)
     f, T, kind = decide(carry, estimate, model)
@@ -215,6 +234,8 @@ def _day(carry: Farm, t: Array, plant: env.EnvParams, model: env.EnvParams, deci
     _, fish_next, _, _, _ = env.apply_controls(fish, eaten, T, plant, cfg)
     believed = model._replace(forcing=plant.forcing) if options.measured_water else model
     _, guess, _, _, _ = env.apply_controls(estimate, f, T, believed, cfg)
+    if biased:
+        guess = guess._replace(w=carry.w_hat + carry.bias * (guess.w - carry.w_hat))
     grams_log, temps_log = carry.grams.at[t % every].set(grams), carry.temps.at[t % every].set(T)
     key, sub = jax.random.split(carry.key)
     due = (t + 1) % every == 0
@@ -240,9 +261,12 @@ def _day(carry: Farm, t: Array, plant: env.EnvParams, model: env.EnvParams, deci
     DO, UIA = env.water(fish, plant)
     day = Day(w=fish_next.w, ration=grams, w_hat=carry.w_hat, T=T, DO=DO, UIA=UIA, weighed=mean, weight_sd=sd,
               shield=kind)
+    bias = carry.bias
+    if biased:
+        bias = jnp.where(due, learnt_bias(bias, carry.last.w, guess.w, mean, options.bias_step), bias)
     last = feedback.Weighing(w=jnp.where(due, mean, carry.last.w), t=jnp.where(due, fish_next.t, carry.last.t))
     carry = Farm(fish=fish_next, w_hat=jnp.where(due, mean, guess.w), last=last, grams=grams_log, temps=temps_log,
-                 q=q, actions=actions, key=key, policy=carry.policy)
+                 q=q, actions=actions, key=key, policy=carry.policy, bias=bias)
     return carry, day
 
 
@@ -255,14 +279,15 @@ def stocked(key: Array, plant: env.EnvParams, q: Array, actions: Array, options:
     mean, sd = weigh(sub, fish.w, options.n_weighed, options.cv)
     zeros = jnp.zeros(options.every, jnp.float32)
     return Farm(fish=fish, w_hat=mean, last=feedback.Weighing(w=mean, t=jnp.int32(0)), grams=zeros, temps=zeros,
-                q=q, actions=actions, key=key, policy=policy), sd
+                q=q, actions=actions, key=key, policy=policy, bias=jnp.float32(1.0)), sd
 
 
 def _segment(name: str, setup: config.Setup, rules: dict, options: Options, alpha: float, length: int):
     """A jitted function (farms, plants, models, first day) -> (farms, days (N, length)) running
     ``length`` days of strategy ``name`` on every farm (MPC one farm after the other)."""
     learns = None if name not in LEARNING else name.split("_")[1]  # "online" or "dyna"
-    day = partial(_day, decide=rules[name], learns=learns, setup=setup, options=options, alpha=alpha)
+    day = partial(_day, decide=rules[name], learns=learns, setup=setup, options=options, alpha=alpha,
+                  biased=name in BIASED)
 
     def one(carry, plant, model, start):
         return jax.lax.scan(lambda c, t: day(c, t, plant, model), carry, start + jnp.arange(length, dtype=jnp.int32))

@@ -25,7 +25,7 @@ from aquajax import config, learners
 from aquajax.baselines import suite
 from aquajax.experiment import pipeline, robustness, tasks
 
-FARM_YARDSTICKS = ("mpc", "mpc_recalibrated", "feedback", "inverse", "inverse_recalibrated", "dp_fine")
+FARM_YARDSTICKS = ("mpc", "mpc_recalibrated", "feedback", "inverse", "inverse_recalibrated", "inverse_bias", "dp_fine")
 SHIELDED = "+shield"  # a learner's tables inside the shield: "<learner>+shield"
 
 
