@@ -94,7 +94,6 @@ def run(run_dir: Path, scenario_name: str, overrides: dict, options: seasons.Opt
     scenario = config.scenario(scenario_name, overrides)
     seasons.check(options)  # before loading the run
     setup, learnt = rundir.load_run(run_dir)
-    seasons.check(options, setup)  # the strategies against the run's kind, before any compilation
     found, plants = seasons.simulate(setup, learnt, scenario, options)
     target = float(np.asarray(setup.params.env.w_ref)[setup.static.env.horizon])
     nominal = setup.params.env.growth

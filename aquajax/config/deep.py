@@ -36,4 +36,3 @@ def check(name: str, deep: dict) -> None:
             raise ValueError(f"learner.rejax.total_timesteps must be set for learner={name}")
         if value is not None and not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
             raise ValueError(f"learner.rejax.{key}={value!r} is out of range; allowed: a whole number >= 1")
-

@@ -83,6 +83,17 @@ def held_or_fallback(f, T, state: env.EnvState, fallback, model: env.EnvParams, 
     return jnp.where(inside, f, f_back), jnp.where(inside, T, T_back), jnp.where(inside, 0, 2)
 
 
+def band_rule(rule, fallback, model: env.EnvParams, cfg: env.EnvConfig, every: int, band: float):
+    """state -> (f, T, kind): ``rule(state) -> (f, T)``, a policy without values (a network), inside
+    the band around the reference at the next weighing (every ``every`` steps), predicted with
+    ``model``: :func:`held_or_fallback`."""
+    def decide(state):
+        n = steps_to_weighing(state.t, every, cfg.horizon)
+        return held_or_fallback(*rule(state), state, fallback, model, cfg, every, n, model.w_ref[state.t + n], band)
+
+    return decide
+
+
 def steps_to_weighing(t: jax.Array, every: int, horizon: int) -> jax.Array:
     """Steps from step ``t`` to the next weighing, weighing every ``every`` steps from step 0 (at
     most to the end of the culture period)."""

@@ -32,7 +32,8 @@ REPORTED = ("mape", "final_weight", "total_food", "fcr")
 
 WITHIN = 0.05  # a cage "reaches the target" when its final weight is within 5 % of the reference's
 
-SHIELDED = "q_shield"  # the shielded tables' rows: q_shield_seed<i> (a deep learner's: <learner>_shield_seed<i>)
+SHIELD_SUFFIX = "_shield"  # a shielded policy's family: q_shield_seed<i> (tables), <learner>_shield_seed<i> (networks)
+SHIELDED = "q" + SHIELD_SUFFIX  # the shielded tables' rows: q_shield_seed<i>
 
 
 class Shield(NamedTuple):
@@ -107,30 +108,26 @@ def _deep_policies(setup: config.Setup, found, fallback=None, shield: Shield | N
     also ``<learner>_shield_seed<i>``, the same inside it, predicting with the nominal model."""
     from aquajax.learners.deep import deeprl
 
-    nominal, cfg, fish = setup.params.env, setup.static.env, found.fish
+    nominal, cfg = setup.params.env, setup.static.env
 
     def one(i):
         params = jax.tree_util.tree_map(lambda x: x[i], found.params)
-        return lambda plant: _score(deeprl.rollout(found.algo, params, fish, plant))
+        return lambda plant: _score(deeprl.rollout(found.algo, params, found.fish, plant))
 
     def shielded(i):
-        act = deeprl.deterministic_act(found.algo, jax.tree_util.tree_map(lambda x: x[i], found.params))
+        params = jax.tree_util.tree_map(lambda x: x[i], found.params)
 
-        def on(plant):
-            def decide(memory, state):
-                f, T = fish.controls(act(fish.observe_state(state, plant)), state, plant)
-                n = shielding.steps_to_weighing(state.t, shield.every, cfg.horizon)
-                f, T, _ = shielding.held_or_fallback(f, T, state, fallback, nominal, cfg, shield.every, n,
-                                                     nominal.w_ref[state.t + n], shield.band)
-                return memory, f, T
-
-            return _score(evaluate.control_rollout(decide, None, plant, cfg)[0])
+        def on(plant):  # the network observes its own cage; the shield predicts with the nominal model
+            rule = shielding.band_rule(deeprl.controls_rule(found.algo, params, found.fish, plant), fallback, nominal,
+                                       cfg, shield.every, shield.band)
+            return _score(evaluate.control_rollout(lambda memory, state: (memory, *rule(state)[:2]), None, plant,
+                                                   cfg)[0])
 
         return on
 
     out = {f"{setup.learner}_seed{i}": one(i) for i in range(setup.seeds)}
     if shield is not None:
-        out.update({f"{setup.learner}_shield_seed{i}": shielded(i) for i in range(setup.seeds)})
+        out.update({f"{setup.learner}{SHIELD_SUFFIX}_seed{i}": shielded(i) for i in range(setup.seeds)})
     return out
 
 
@@ -275,7 +272,7 @@ def over_seeds(rows: dict[str, dict], shielded: bool = False) -> dict | None:
     the seeds: the median over the seeds of each seed's median and 95th percentile MAPE, share
     within 5 % and median feed, with the smallest and largest seed's; None without such rows."""
     seeds = [r for name, r in rows.items()
-             if family(name) is not None and family(name).endswith("_shield") == shielded]
+             if family(name) is not None and family(name).endswith(SHIELD_SUFFIX) == shielded]
     if not seeds:
         return None
     figures = {"mape_p50": [r["mape"]["p50"] for r in seeds], "mape_p95": [r["mape"]["p95"] for r in seeds],

@@ -63,8 +63,8 @@ def _deep_rules(setup: config.Setup, found, model: env.EnvParams) -> dict:
     from aquajax.learners.deep import deeprl
 
     def rule(i):
-        act = deeprl.deterministic_act(found.algo, jax.tree_util.tree_map(lambda x: x[i], found.params))
-        return lambda state: found.fish.controls(act(found.fish.observe_state(state, model)), state, model)
+        return deeprl.controls_rule(found.algo, jax.tree_util.tree_map(lambda x: x[i], found.params), found.fish,
+                                    model)
 
     return {f"{setup.learner}_seed{i}": rule(i) for i in range(setup.seeds)}
 
@@ -171,6 +171,7 @@ def advise(setup: config.Setup, q_tables, model: env.EnvParams, day: int, weight
     state = env.EnvState(w=jnp.float32(weight), t=jnp.int32(t), feed=jnp.float32(0.0))
     deciders = rules(setup, q_tables, model, wanted, state)
     target = float(np.asarray(model.w_ref)[t + steps])
+    keep = jax.jit(shielding.held_or_fallback, static_argnums=(3, 5, 6, 9))  # a network's level in the band
     out = {}
     for name in chosen:
         decide = deciders[name]
@@ -187,7 +188,6 @@ def advise(setup: config.Setup, q_tables, model: env.EnvParams, day: int, weight
             note = "the fallback's action" if acted == "fallback" else _table_note(q_tables[i], setup, s, action,
                                                                                     weight)
         elif setup.deep is not None and name.startswith(f"{setup.learner}_seed") and shield.on:
-            keep = jax.jit(shielding.held_or_fallback, static_argnums=(3, 5, 6, 9))
             f, T, kind = keep(f, T, state, deciders[shield.fallback], model, cfg, steps, jnp.int32(steps),
                               jnp.float32(target), shield.band)
             if int(kind) == 2:  # the network's level leaves the band: the fallback's

@@ -185,18 +185,17 @@ def _rules(setup: config.Setup, found: dict, band: float, networks=None):
     def fine(carry, state, model):
         return (*fallback(state), none)
 
-    def network(carry: Farm, state, model):  # the network observes the estimate in the model's water
+    def network_rule(carry: Farm, model):  # the network observes the estimate in the model's water
         from aquajax.learners.deep import deeprl
 
-        act = deeprl.deterministic_act(networks.algo, carry.policy)
-        return (*networks.fish.controls(act(networks.fish.observe_state(state, model)), state, model), none)
+        return deeprl.controls_rule(networks.algo, carry.policy, networks.fish, model)
+
+    def network(carry: Farm, state, model):
+        return (*network_rule(carry, model)(state), none)
 
     def network_shielded(carry: Farm, state, model):
-        f, T, _ = network(carry, state, model)
         every = carry.grams.shape[0]
-        n = shielding.steps_to_weighing(state.t, every, cfg.horizon)
-        f, T, kind = shielding.held_or_fallback(f, T, state, fallback, model, cfg, every, n,
-                                                model.w_ref[state.t + n], band)
+        f, T, kind = shielding.band_rule(network_rule(carry, model), fallback, model, cfg, every, band)(state)
         return f, T, kind.astype(jnp.int32)
 
     return {"network": network, "network_shield": network_shielded,
@@ -400,8 +399,7 @@ def simulate(setup: config.Setup, learnt, scenario: disturbance.Scenario,
     deep = setup.deep is not None
     rules = _rules(setup, found, options.band, learnt if deep else None)
     if deep:
-        seeds = len(jax.tree_util.tree_leaves(learnt.params)[0])
-        networks = jax.tree_util.tree_map(lambda x: jnp.asarray(np.asarray(x)[np.arange(options.farms) % seeds]),
+        networks = jax.tree_util.tree_map(lambda x: jnp.asarray(np.asarray(x)[np.arange(options.farms) % setup.seeds]),
                                           learnt.params)
     else:
         tables = jnp.asarray(np.asarray(learnt)[np.arange(options.farms) % len(learnt)])

@@ -113,9 +113,9 @@ def _judged(task: tasks.Task, setup: config.Setup, learnt, names: tuple[str, ...
             prefix = setup.learner if deep else "q"
             found["q"] = _pooled(outcomes, prefix)
             if shield:
-                found["q_shield"] = _pooled(outcomes, prefix + "_shield")
+                found["q_shield"] = _pooled(outcomes, prefix + robustness.SHIELD_SUFFIX)
         return {name: (o, target) for name, o in found.items()}
-    own = seasons.NETWORKS if deep else seasons.TABLES[:2]  # the policies alone and shielded
+    own = seasons.NETWORKS if deep else ("table", "table_shield")  # the policies alone and shielded
     strategies = (*(own if deep or len(learnt) else ()), *names)
     fields = {k: judge[k] for k in ("farms", "every", "n_weighed", "cv", "seed", "truth") if k in judge}
     options = seasons.Options(**fields, strategies=strategies, mpc_farms=settings.mpc_systems)

@@ -229,14 +229,20 @@ def deterministic_act(algo, policy: dict):
     return act
 
 
+def controls_rule(algo, policy: dict, fish: Fish, params: env.EnvParams):
+    """state -> (f, T): one policy (:func:`policy_of`) acting deterministically on ``state`` as
+    observed in the system ``params`` (its reference and, if observed, its water)."""
+    act = deterministic_act(algo, policy)
+    return lambda state: fish.controls(act(fish.observe_state(state, params)), state, params)
+
+
 def rollout(algo, policy: dict, fish: Fish, params: env.EnvParams) -> evaluate.Rollout:
     """One policy (:func:`policy_of`) acting deterministically over the culture period on the
     system ``params`` (the weight and, if observed, the water of that system)."""
-    act = deterministic_act(algo, policy)
+    rule = controls_rule(algo, policy, fish, params)
 
     def decide(memory, state):
-        f, T = fish.controls(act(fish.observe_state(state, params)), state, params)
-        return memory, f, T
+        return memory, *rule(state)
 
     return evaluate.control_rollout(decide, None, params, fish.config)[0]
 
