@@ -304,6 +304,35 @@ def test_a_learning_table_carries_what_it_learnt_into_the_next_season(run_dir):
     assert np.any(found["table_dyna"].days.ration != found["table_online"].days.ration)
 
 
+def test_a_replanned_table_is_searched_on_the_farms_refitted_model(run_dir):
+    """Between two seasons on farms that are the nominal model, weighed almost exactly: the refit is
+    the nominal model (to the fit's precision), and the table search started from the table's
+    actions collects at least their reward on it (it keeps an action only where it does better)."""
+    setup, q, found, plants = _season(run_dir, ("table",), scenario="none", farms=2, cv=1e-4)
+    _, days, firsts, _, _, _ = found["table"]
+    actions = jax.vmap(lambda t: robustness.deployed_actions(t, setup))(jnp.asarray(q))
+    options = seasons.Options(farms=2, cv=1e-4)
+    searched, models, rejected = seasons.replanned(actions, firsts, days, plants, setup, options)
+    assert rejected == 0 and searched.shape == actions.shape
+    np.testing.assert_allclose(np.asarray(models.growth.h), float(setup.params.env.growth.h), rtol=1e-2)
+    cfg, grid = setup.static.env, setup.static.grid
+    for i in range(2):
+        plan = jax.tree_util.tree_map(lambda x, i=i: x[i], models)._replace(w0=jnp.float32(firsts[i, 0]))
+        reward = [float(jnp.sum(evaluate.policy_rollout(a[i], plan, cfg, grid).reward)) for a in (actions, searched)]
+        assert reward[1] >= reward[0] - 1e-6, reward
+
+
+@pytest.mark.slow  # three seasons of 8 farms, two refits of each: make test-all
+def test_a_replanned_tables_median_does_not_rise_from_season_to_season(run_dir):
+    """On a fixed set of farms of every disturbance: the tables re-solved on each farm's refitted
+    model do not get worse from one season to the next, alone or shielded."""
+    _, _, found, _ = _season(run_dir, seasons.REPLANNED, farms=8, seasons=3)
+    for name in seasons.REPLANNED:
+        by_season = found[name].median_mape_by_season
+        assert len(by_season) == 3 and np.all(np.diff(by_season) <= 0), (name, by_season)
+        assert found[name].refits_refused == 0
+
+
 def test_the_farms_truth_is_a_growth_preset():
     _, _, _, options = farms.parse(["run", "truth=paper"])
     assert options.truth == "paper"

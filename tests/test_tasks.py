@@ -73,6 +73,23 @@ def test_a_cell_is_computed_once_per_task_version(tmp_path, monkeypatch):
     assert cell["key"]["task_version"] == 1 and cell["key"]["task_hash"] == tasks.content_hash(task)
 
 
+@pytest.mark.slow  # a tiny table trained twice, three seasons of 4 farms replanned: make test-all
+def test_a_tabular_learner_has_replanned_cells_on_farms_judged_on_the_same_season(tmp_path):
+    """On farms the replanned tables are cells of their own (not on cages); the tables' cell is the
+    same whether the replanned ones are computed with it (three seasons) or not (one)."""
+    task = tasks.load("farm_weekly")
+    task = task._replace(train=("reference.last_day=57", "discretise.w_max=80"), judge={**task.judge, "farms": 4})
+    assert "q_learning+replan" not in leaderboard.policies(tasks.load("cage"))
+    settings = leaderboard.Settings(seeds=2, episodes=200, mpc_systems=1)
+    wanted = ("q_learning", "q_learning+replan", "q_learning+replan+shield")
+    assert set(wanted) <= set(leaderboard.policies(task))
+    together = leaderboard.compute(task, wanted, tmp_path / "a", settings, log=lambda _: None)
+    alone = leaderboard.compute(task, ("q_learning",), tmp_path / "b", settings, log=lambda _: None)
+    assert together["q_learning"]["mape"] == alone["q_learning"]["mape"]
+    for policy in wanted:
+        assert together[policy]["systems"] == 4 and np.isfinite(together[policy]["mape"]["p50"]), policy
+
+
 def test_bad_leaderboard_settings_are_one_line_errors(capsys):
     with pytest.raises(SystemExit):
         leaderboard_command.main(["tasks=mars"])

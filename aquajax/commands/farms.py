@@ -25,6 +25,11 @@ the maximal ration). Strategies (``strategies=a,b``; default: the run's own and 
   logged day's state has every action backed up from the run's model, scaled by the growth the
   weighings showed (:func:`aquajax.farm.online.model_update`), so the actions the farm did not take
   are re-valued too; through ``seasons`` seasons as ``table_online``;
+- ``table_replan``, ``table_replan_shield``: certainty-equivalent table learning: after each season
+  the farm's coefficients are refitted to its records (as for ``mpc_recalibrated``) and its table's
+  actions improved by table search on that model, starting from them, in the water the season
+  logged (:func:`aquajax.farm.seasons.replanned`); the next season estimates, shields and acts on
+  the refitted model; through ``seasons`` seasons on the same farm;
 - ``network``, ``network_shield`` (a deep learner's run, ``learner=ppo``, instead of the tables'):
   each farm's seed's network acting deterministically on the estimate (and the model's water, if it
   observes water), alone and inside the band (its level kept if, held until the next weighing, it
@@ -137,16 +142,16 @@ class Settings:
                                   "the next weighing", key="shield.band")
     recalibrate: int = settings.option(_D.recalibrate, _R["recalibrate"], "days between two calibrations of "
                                        "mpc_recalibrated and inverse_recalibrated")
-    refit: tuple[str, ...] | None = settings.option(_D.refit, help="the coefficients the recalibrated strategies "
-                                                    "refit (null: the model's default, Yang's h,kmin, "
-                                                    "bioenergetics' ED_food,RA)", choices=calibrate.FITTABLE)
+    refit: tuple[str, ...] | None = settings.option(_D.refit, help="the coefficients the recalibrated and "
+                                                    "replanned strategies refit (null: the model's default, Yang's "
+                                                    "h,kmin, bioenergetics' ED_food,RA)", choices=calibrate.FITTABLE)
     mpc_farms: int = settings.option(_D.mpc_farms, _R["mpc_farms"], "farms the two MPC strategies run on (the first)")
     measured_water: bool = settings.option(_D.measured_water, help="the estimate between weighings steps the model "
                                            "in the day's measured water")
     alpha: float | None = settings.option(_D.alpha, _R["alpha"], "online learning's step (null: the run's "
                                           "agent.alpha)", key="online.alpha")
-    seasons: int = settings.option(_D.seasons, _R["seasons"], "seasons the learning tables learn through; the last "
-                                   "is judged")
+    seasons: int = settings.option(_D.seasons, _R["seasons"], "seasons the learning and replanned tables go "
+                                   "through; the last is judged")
     bias_step: float = settings.option(_D.bias_step, _R["bias_step"], "inverse_bias: the power of each weighing's "
                                        "ratio of seen to expected growth the bias moves by")
     unvisited: str | None = settings.option(_D.unvisited, help="what a table deploys where nothing was learnt "

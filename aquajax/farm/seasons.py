@@ -2,7 +2,7 @@
 
 Each farm's true coefficients, stocking weight and water are a disturbance draw; the farmer sees
 the fish only through sampled weighings, gives rations in grams on its estimate, and every
-strategy (the tables as they deploy, shielded, learning across seasons; a deep learner's
+strategy (the tables as they deploy, shielded, learning or re-solved across seasons; a deep learner's
 networks, alone and shielded; MPC nominal and recalibrated; the yardsticks) is judged on the last
 season. The command's docstring
 (:mod:`aquajax.commands.farms`) describes the strategies and settings.
@@ -10,6 +10,7 @@ season. The command's docstring
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from functools import partial
@@ -31,11 +32,14 @@ from aquajax.tabular import discretise, policy
 Array = jax.Array
 
 
-TABLES = ("table", "table_shield", "table_online", "table_online_shield", "table_dyna", "table_dyna_shield")
+TABLES = ("table", "table_shield", "table_online", "table_online_shield", "table_dyna", "table_dyna_shield",
+          "table_replan", "table_replan_shield")
 NETWORKS = ("network", "network_shield")  # a deep learner's run: each farm's seed's network, alone and shielded
 MODEL_BASED = ("mpc", "mpc_recalibrated", "feedback", "inverse", "inverse_recalibrated", "inverse_bias", "dp_fine")
 STRATEGIES = (*TABLES, *NETWORKS, *MODEL_BASED)
-LEARNING = ("table_online", "table_online_shield", "table_dyna", "table_dyna_shield")  # tables that learn on the farm
+LEARNING = ("table_online", "table_online_shield", "table_dyna", "table_dyna_shield")  # tables learning at weighings
+REPLANNED = ("table_replan", "table_replan_shield")  # tables re-solved on the farm's refitted model after each season
+SEASONAL = (*LEARNING, *REPLANNED)  # strategies that go on from season to season (the others restart each season)
 RECALIBRATED = ("mpc_recalibrated", "inverse_recalibrated")  # act on the model refitted every `recalibrate` days
 SOLVED_FIRST = ("feedback", "dp_fine")  # strategies whose baseline is solved on the nominal model first
 BIASED = ("inverse_bias",)  # plan and estimate with the model's growth times a bias learnt from the weighings
@@ -52,11 +56,11 @@ class Options(NamedTuple):
     cv: float = 0.15  # coefficient of variation of the fish weights in a cage
     band: float = shielding.BAND  # the shield's band: relative distance to the reference at the next weighing
     recalibrate: int = 28  # days between two calibrations of the RECALIBRATED strategies
-    refit: tuple[str, ...] | None = None  # the coefficients they refit (None: the model's, calibrate's default)
+    refit: tuple[str, ...] | None = None  # the coefficients they and REPLANNED refit (None: the model's default)
     mpc_farms: int = 16  # farms the two MPC strategies run on (the first ones)
     measured_water: bool = True  # the estimate between weighings steps the model in the day's measured water
     alpha: float | None = None  # online learning's step; None: the run's agent.alpha
-    seasons: int = 1  # seasons the learning tables learn through (each farm keeps its table); the last is judged
+    seasons: int = 1  # seasons the SEASONAL strategies go through (each farm keeps its table); the last is judged
     bias_step: float = 0.05  # BIASED: each weighing moves the bias by (seen / expected growth) ** bias_step
     unvisited: str | None = None  # what a table deploys where nothing was learnt (policy.RULES); None: the run's
     strategies: tuple[str, ...] | None = None  # None: every strategy of the run (its tables' or its networks') and
@@ -200,7 +204,7 @@ def _rules(setup: config.Setup, found: dict, band: float, networks=None):
 
     return {"network": network, "network_shield": network_shielded,
             "table": table, "table_shield": shielded, "table_online": table, "table_online_shield": shielded,
-            "table_dyna": table, "table_dyna_shield": shielded,
+            "table_dyna": table, "table_dyna_shield": shielded, "table_replan": table, "table_replan_shield": shielded,
             "mpc": mpc, "mpc_recalibrated": mpc, "feedback": weighing, "inverse": one_step,
             "inverse_recalibrated": one_step, "inverse_bias": biased, "dp_fine": fine}
 
@@ -338,6 +342,31 @@ def recalibrated(models: env.EnvParams, firsts: np.ndarray, days: Day, setup: co
     return models._replace(growth=models.growth._replace(**{k: jnp.asarray(v) for k, v in fitted.items()})), rejected
 
 
+def replanned(actions: Array, firsts: np.ndarray, days: Day, plants: env.EnvParams, setup: config.Setup,
+              options: Options) -> tuple[Array, env.EnvParams, int]:
+    """:data:`REPLANNED`'s step between two seasons: each farm's coefficients refitted to the season's
+    records (:func:`recalibrated`), then its table's actions (N, S) improved by table search
+    (:func:`aquajax.baselines.dp.search_table`, ``baselines.search_sweeps`` passes, starting from
+    them) on that model, stocked at the farm's stocking weighing, in the water the season logged
+    (a simulated farm's water is the same each season). Returns the actions, the refitted models
+    (the next season estimates, shields and acts on them) and how many refits the calibration refused."""
+    fitted, rejected = recalibrated(per_farm(setup.params.env, len(firsts)), firsts, days, setup, options)
+    plan = fitted._replace(forcing=plants.forcing, w0=jnp.asarray(firsts[:, 0], jnp.float32))
+    search = _searcher(setup.static.env, setup.static.grid, setup.baselines.search_sweeps)
+    return search(plan, actions), fitted, rejected
+
+
+@functools.cache
+def _searcher(cfg: env.EnvConfig, grid: discretise.Discretiser, sweeps: int):
+    """Table search on N farms' models at once: jitted (models, actions (N, S)) -> actions (N, S)."""
+    return jax.jit(jax.vmap(lambda p, a: dp.search_table(a, p, cfg, grid, sweeps)))
+
+
+def per_farm(params: env.EnvParams, n: int) -> env.EnvParams:
+    """``params`` with a leading axis of ``n`` farms on every leaf."""
+    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x), (n, *jnp.shape(x))), params)
+
+
 def _lengths(name: str, options: Options, horizon: int) -> list[int]:
     """The season's segments: the days between two recalibrations, else the whole season."""
     if name not in RECALIBRATED:
@@ -348,14 +377,15 @@ def _lengths(name: str, options: Options, horizon: int) -> list[int]:
 
 def _season(name: str, keys: Array, plants: env.EnvParams, q: Array, actions: Array, setup: config.Setup,
             rules: dict, options: Options, alpha: float,
-            policy: Any = ()) -> tuple[Farm, Day, np.ndarray, env.EnvParams, int]:
+            policy: Any = (), models: env.EnvParams | None = None) -> tuple[Farm, Day, np.ndarray, env.EnvParams, int]:
     """One season of strategy ``name`` on ``plants`` (N farms; ``policy``: each farm's network, for
-    :data:`NETWORKS`): the last day's farms, the days (N, horizon) NumPy leaves, the stocking
+    :data:`NETWORKS`; ``models``: the farms' models it estimates and plans with, None: the run's
+    nominal one): the last day's farms, the days (N, horizon) NumPy leaves, the stocking
     weighings (N, 2: mean, sd), the final models and how many refits the calibration refused."""
     n, horizon = len(keys), setup.static.env.horizon
     carry, sd = jax.vmap(partial(stocked, options=options))(keys, plants, q, actions, policy=policy)
     firsts = np.stack([np.asarray(carry.w_hat), np.asarray(sd)], axis=1)
-    models = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x), (n, *jnp.shape(x))), setup.params.env)
+    models = per_farm(setup.params.env, n) if models is None else models
     lengths = _lengths(name, options, horizon)
     run = {length: _segment(name, setup, rules, options, alpha, length) for length in set(lengths)}
     pieces, refused = [], 0
@@ -381,8 +411,8 @@ def simulate(setup: config.Setup, learnt, scenario: disturbance.Scenario,
     """Every strategy of ``options`` (:func:`strategies_of`) on the simulated farms: (name ->
     :class:`Result`), and the farms' plants. ``learnt``: the run's (seeds, S, A) tables, or a deep
     learner's :class:`aquajax.experiment.deeprun.Policies`; farm i uses seed i mod seeds. Every
-    strategy is judged on the last season's weighings; the learning tables learn through the
-    ``seasons`` before it, each farm keeping its table. With ``options.truth`` the fish grow by
+    strategy is judged on the last season's weighings; the :data:`SEASONAL` strategies go through
+    the ``seasons`` before it, each farm keeping its table. With ``options.truth`` the fish grow by
     that growth preset (the scenario's draws on top); the strategies still plan, estimate and
     recalibrate from the run's model."""
     check(options, setup)
@@ -416,17 +446,29 @@ def simulate(setup: config.Setup, learnt, scenario: disturbance.Scenario,
         else:
             q, actions = jnp.zeros((n, 1, 1), jnp.float32), jnp.zeros((n, 1), jnp.int32)
         policy = jax.tree_util.tree_map(lambda x, n=n: x[:n], networks) if name in NETWORKS else ()
-        t0 = time.perf_counter()
-        by_season = []
-        for k in range(options.seasons - (options.seasons if name in LEARNING else 1), options.seasons):
-            keys = jax.random.split(jax.random.fold_in(key, 1 + k), options.farms)[:n]  # the same for every strategy
-            carry, days, firsts, models, refused = _season(name, keys, farms_n, q, actions, setup, rules, options,
-                                                           alpha, policy)
-            q, actions = carry.q, carry.actions  # a learning table goes on learning next season
-            by_season.append(_scores(days, farms_n, setup))
-        outcome = robustness.Outcome(by_season[-1], time.perf_counter() - t0, n)
-        out[name] = Result(outcome, days, firsts, models, [float(np.median(x["mape"])) for x in by_season], refused)
+        out[name] = _strategy(name, key, farms_n, q, actions, setup, rules, options, alpha, policy)
     return out, plants
+
+
+def _strategy(name: str, key: Array, plants: env.EnvParams, q: Array, actions: Array, setup: config.Setup,
+              rules: dict, options: Options, alpha: float, policy: Any) -> Result:
+    """Strategy ``name`` on ``plants`` (N farms): its last season, after the seasons before it for
+    the :data:`SEASONAL` strategies (a learning table goes on learning, a replanned one is re-solved
+    between seasons)."""
+    t0, n = time.perf_counter(), len(actions)
+    by_season, planned, refused = [], None, 0
+    for k in range(options.seasons - (options.seasons if name in SEASONAL else 1), options.seasons):
+        # the weighings' keys: the last (judged) season's the same for every strategy and number of seasons
+        keys = jax.random.split(jax.random.fold_in(key, options.seasons - k), options.farms)[:n]
+        carry, days, firsts, models, rejected = _season(name, keys, plants, q, actions, setup, rules, options, alpha,
+                                                        policy, planned)
+        q, actions, refused = carry.q, carry.actions, refused + rejected
+        if name in REPLANNED and k < options.seasons - 1:
+            actions, planned, rejected = replanned(actions, firsts, days, plants, setup, options)
+            refused += rejected
+        by_season.append(_scores(days, plants, setup))
+    outcome = robustness.Outcome(by_season[-1], time.perf_counter() - t0, n)
+    return Result(outcome, days, firsts, models, [float(np.median(x["mape"])) for x in by_season], refused)
 
 
 class Result(NamedTuple):
@@ -452,8 +494,9 @@ def summarise(name: str, found: Result, plants: env.EnvParams, target: float, no
     row["estimate_error_pct"] = float(np.median(np.mean(np.abs(days.w_hat / true_w - 1.0), axis=1)) * 100)
     if "shield" in name:
         row["shield"] = {"restricted": float(np.mean(days.shield == 1)), "fallback": float(np.mean(days.shield == 2))}
-    if name in RECALIBRATED:
+    if name in RECALIBRATED or name in REPLANNED:
         row["refits_refused"] = refused
+    if name in RECALIBRATED:
         def error(values, k):  # median over the farms of |value / true - 1|, %
             return float(np.median(np.abs(np.asarray(values) / np.asarray(getattr(plants.growth, k)[:n]) - 1)) * 100)
 

@@ -4,7 +4,9 @@ A cell is one (task, policy): the median and 5-95 % range of MAPE over the task'
 median feed and FCR, the share within 5 % of the target final weight, and the seconds it took.
 A learner's cell trains ``seeds`` runs with the task's ``train`` overrides and judges their
 tables (the deep learner, ``ppo``: their networks), pooled (on farms: farm i uses seed i mod
-seeds); ``<learner>+shield`` is the same policies inside the shield (computed with it). The
+seeds); ``<learner>+shield`` is the same policies inside the shield (computed with it); on a
+farms task ``<learner>+replan`` (and ``+replan+shield``) are its tables re-solved on each farm's
+refitted model between :data:`REPLAN_SEASONS` seasons, the last judged. The
 yardsticks (every baseline on a ``cages`` task; MPC, recalibrated MPC, the chart with
 weighings, the inverses and the fine DP on a ``farms`` task) are solved on the task's nominal
 model. A cell already written for the same task version, aquajax version and settings is read
@@ -27,6 +29,11 @@ from aquajax.experiment import pipeline, robustness, tasks
 
 FARM_YARDSTICKS = ("mpc", "mpc_recalibrated", "feedback", "inverse", "inverse_recalibrated", "inverse_bias", "dp_fine")
 SHIELDED = "+shield"  # a learner's tables inside the shield: "<learner>+shield"
+REPLANNED = "+replan"  # on farms, a tabular learner's tables re-solved on each farm's refitted model between seasons
+REPLAN_SEASONS = 3  # the seasons a replanned cell runs (the last judged, on the same weighings as every cell's)
+# A learner's policies, by suffix: the seasons strategy (aquajax.farm.seasons) that judges each on farms.
+FARM_STRATEGIES = {"": "table", SHIELDED: "table_shield", REPLANNED: "table_replan",
+                   REPLANNED + SHIELDED: "table_replan_shield"}
 
 
 class Settings(NamedTuple):
@@ -44,9 +51,17 @@ def yardsticks(task: tasks.Task) -> tuple[str, ...]:
     return suite.NAMES if task.judge["kind"] == "cages" else FARM_YARDSTICKS
 
 
+def suffixes(task: tasks.Task, learner: str) -> tuple[str, ...]:
+    """The policies of ``learner`` on ``task``'s board, as suffixes of its name: alone and shielded;
+    on farms, a tabular learner's replanned tables too."""
+    if task.judge["kind"] == "farms" and learner not in learners.DEEP:
+        return tuple(FARM_STRATEGIES)
+    return ("", SHIELDED)
+
+
 def policies(task: tasks.Task) -> tuple[str, ...]:
     """Every policy of ``task``'s leaderboard, learners first."""
-    return (*(p for name in learner_names() for p in (name, name + SHIELDED)), *yardsticks(task))
+    return (*(name + x for name in learner_names() for x in suffixes(task, name)), *yardsticks(task))
 
 
 def cell_path(out: Path, task: tasks.Task, policy: str) -> Path:
@@ -91,11 +106,11 @@ def _trained(setup: config.Setup):
     return np.asarray(result.q)
 
 
-def _judged(task: tasks.Task, setup: config.Setup, learnt, names: tuple[str, ...], shield: bool,
+def _judged(task: tasks.Task, setup: config.Setup, learnt, names: tuple[str, ...], own: tuple[str, ...],
             settings: Settings) -> dict[str, tuple[robustness.Outcome, float]]:
-    """(outcome, target) of the learnt policies (``q`` and, with ``shield``, ``q_shield``): tables
-    (seeds, S, A), none if (0, S, A), or a deep learner's networks; and of the yardsticks ``names``
-    on ``task``'s systems."""
+    """(outcome, target) of the learnt policies ``own`` (suffixes of :func:`suffixes`; "" alone):
+    tables (seeds, S, A), none if (0, S, A), or a deep learner's networks; and of the yardsticks
+    ``names`` on ``task``'s systems."""
     from aquajax.farm import seasons
 
     deep = setup.deep is not None
@@ -105,24 +120,24 @@ def _judged(task: tasks.Task, setup: config.Setup, learnt, names: tuple[str, ...
     if judge["kind"] == "cages":
         mpc = settings.mpc_systems if "mpc" in names else 0
         fns = robustness.policies(setup, learnt, setup.baselines._replace(names=names),
-                                  robustness.Shield() if shield else None)
+                                  robustness.Shield() if SHIELDED in own else None)
         outcomes, _ = robustness.evaluate_policies(setup, fns, scenario, judge["cages"], judge["seed"],
                                                    min(mpc, judge["cages"]))
         found = {name: o for name, o in outcomes.items() if robustness.family(name) is None}
         if deep or len(learnt):
             prefix = setup.learner if deep else "q"
-            found["q"] = _pooled(outcomes, prefix)
-            if shield:
-                found["q_shield"] = _pooled(outcomes, prefix + robustness.SHIELD_SUFFIX)
+            found[""] = _pooled(outcomes, prefix)
+            if SHIELDED in own:
+                found[SHIELDED] = _pooled(outcomes, prefix + robustness.SHIELD_SUFFIX)
         return {name: (o, target) for name, o in found.items()}
-    own = seasons.NETWORKS if deep else ("table", "table_shield")  # the policies alone and shielded
-    strategies = (*(own if deep or len(learnt) else ()), *names)
+    by_suffix = dict(zip(("", SHIELDED), seasons.NETWORKS, strict=True)) if deep else FARM_STRATEGIES
+    rename = {by_suffix[x]: x for x in own}
     fields = {k: judge[k] for k in ("farms", "every", "n_weighed", "cv", "seed", "truth") if k in judge}
-    options = seasons.Options(**fields, strategies=strategies, mpc_farms=settings.mpc_systems)
+    options = seasons.Options(**fields, strategies=(*rename, *names), mpc_farms=settings.mpc_systems,
+                              seasons=REPLAN_SEASONS if set(rename) & set(seasons.REPLANNED) else 1)
     if not deep and not len(learnt):
         learnt = np.zeros((1, *learnt.shape[1:]), np.float32)
     found, _ = seasons.simulate(setup, learnt, scenario, options)
-    rename = dict(zip(own, ("q", "q_shield"), strict=True))
     return {rename.get(name, name): (result.outcome, target) for name, result in found.items()}
 
 
@@ -148,24 +163,24 @@ def compute(task: tasks.Task, wanted: tuple[str, ...], out: Path, settings: Sett
         path.write_text(json.dumps(cells[policy], indent=2) + "\n")
 
     for learner in learner_names():
-        if learner not in missing and learner + SHIELDED not in missing:
+        own = tuple(x for x in suffixes(task, learner) if learner + x in missing)
+        if not own:
             continue
         log(f"[aquajax] leaderboard: {task.name} v{task.version}: training {learner} ({settings.seeds} seeds)")
         t0 = time.perf_counter()
         setup = _setup(task, learner, settings)
         learnt = _trained(setup)
         trained = time.perf_counter() - t0
-        judged = _judged(task, setup, learnt, (), learner + SHIELDED in missing, settings)
-        for policy, name in ((learner, "q"), (learner + SHIELDED, "q_shield")):
-            if policy in missing:
-                outcome, target = judged[name]
-                write(policy, _row(outcome, target, trained + outcome.seconds))
+        judged = _judged(task, setup, learnt, (), own, settings)
+        for x in own:
+            outcome, target = judged[x]
+            write(learner + x, _row(outcome, target, trained + outcome.seconds))
     names = tuple(p for p in yardsticks(task) if p in missing)
     if names:
         log(f"[aquajax] leaderboard: {task.name} v{task.version}: the yardsticks {','.join(names)}")
         setup = _setup(task, learner_names()[0], settings)
         q = np.zeros((0, setup.static.grid.n_states, setup.static.env.n_actions), np.float32)
-        for name, (outcome, target) in _judged(task, setup, q, names, False, settings).items():
+        for name, (outcome, target) in _judged(task, setup, q, names, (), settings).items():
             write(name, _row(outcome, target, outcome.seconds))
     return {policy: cells[policy] for policy in wanted}
 
