@@ -477,9 +477,9 @@ class Result(NamedTuple):
     outcome: robustness.Outcome  # metrics over the farms
     days: Day  # (N, horizon) NumPy leaves
     firsts: np.ndarray  # (N, 2), the stocking weighings: mean, sd, g
-    models: env.EnvParams  # the farms' models at the season's end (refitted for the RECALIBRATED strategies)
+    models: env.EnvParams  # the farms' models at the season's end (refitted for RECALIBRATED, REPLANNED)
     median_mape_by_season: list[float]  # % (one entry unless the strategy learns)
-    refits_refused: int  # RECALIBRATED strategies: refits the calibration refused (the farm kept its model)
+    refits_refused: int  # RECALIBRATED, REPLANNED: refits the calibration refused (the farm kept its model)
 
 
 def summarise(name: str, found: Result, plants: env.EnvParams, target: float, nominal: growth.GrowthParams) -> dict:
