@@ -304,6 +304,7 @@ def test_a_learning_table_carries_what_it_learnt_into_the_next_season(run_dir):
     assert np.any(found["table_dyna"].days.ration != found["table_online"].days.ration)
 
 
+@pytest.mark.slow  # 20 s (a season, two refits and a search compiled): make test-all
 def test_a_replanned_table_is_searched_on_the_farms_refitted_model(run_dir):
     """Between two seasons on farms that are the nominal model, weighed almost exactly: the refit is
     the nominal model (to the fit's precision), and the table search started from the table's
