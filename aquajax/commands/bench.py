@@ -142,13 +142,14 @@ def trainer_rate(system: str, runs: int, envs: int, ready=None) -> dict:
     import jax
     import numpy as np
 
+    from aquajax.sim import env
     from aquajax.training import profile, runner, train
 
     chunk = chunk_episodes(runs, envs)
     setup = _setup(system, DW, DT, envs, chunk)
     static = setup.static._replace(record_policy_changes=False)
     init, run_chunk, _ = train.make_train(static)
-    params = jax.tree_util.tree_map(lambda x: jax.numpy.broadcast_to(x, (runs,) + np.shape(x)), setup.params)
+    params = env.repeated(setup.params, runs)
     keys = jax.random.split(jax.random.PRNGKey(0), runs)
     working = runner.Working(jax.jit(init)(keys, params), params, np.arange(runs), jax.local_devices())  # fit's parts
     chunk_fn = jax.jit(run_chunk, donate_argnums=0)

@@ -32,12 +32,12 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from aquajax import config, learners
 from aquajax.evaluation import metrics
 from aquajax.experiment import pipeline
+from aquajax.sim import env
 from aquajax.training import checkpoint as ckpt
 from aquajax.training import loop, runner
 
@@ -94,8 +94,7 @@ def banks(setup: config.Setup):
     :func:`aquajax.config.training_systems`), or None."""
     if setup.train_disturbance is None:
         return None
-    nominal = jax.tree_util.tree_map(lambda x: jnp.repeat(jnp.asarray(x)[None], setup.seeds, axis=0), setup.params.env)
-    return config.training_systems(setup, nominal, 1, cages=setup.deep["cages"])
+    return config.training_systems(setup, env.repeated(setup.params.env, setup.seeds), 1, cages=setup.deep["cages"])
 
 
 def chunk_steps(total: int, chunks: int) -> int:

@@ -10,10 +10,9 @@ season. The command's docstring
 
 from __future__ import annotations
 
-import functools
 import math
 import time
-from functools import partial
+from functools import cache, partial
 from typing import Any, NamedTuple
 
 import jax
@@ -41,6 +40,7 @@ LEARNING = ("table_online", "table_online_shield", "table_dyna", "table_dyna_shi
 REPLANNED = ("table_replan", "table_replan_shield")  # tables re-solved on the farm's refitted model after each season
 SEASONAL = (*LEARNING, *REPLANNED)  # strategies that go on from season to season (the others restart each season)
 RECALIBRATED = ("mpc_recalibrated", "inverse_recalibrated")  # act on the model refitted every `recalibrate` days
+REFITTED = (*RECALIBRATED, *REPLANNED)  # strategies that refit the farm's model (and count the refits refused)
 SOLVED_FIRST = ("feedback", "dp_fine")  # strategies whose baseline is solved on the nominal model first
 BIASED = ("inverse_bias",)  # plan and estimate with the model's growth times a bias learnt from the weighings
 BIAS_RANGE = (0.25, 4.0)  # the learnt bias, and each weighing's ratio of seen to expected growth, kept in it
@@ -350,21 +350,16 @@ def replanned(actions: Array, firsts: np.ndarray, days: Day, plants: env.EnvPara
     them) on that model, stocked at the farm's stocking weighing, in the water the season logged
     (a simulated farm's water is the same each season). Returns the actions, the refitted models
     (the next season estimates, shields and acts on them) and how many refits the calibration refused."""
-    fitted, rejected = recalibrated(per_farm(setup.params.env, len(firsts)), firsts, days, setup, options)
+    fitted, rejected = recalibrated(env.repeated(setup.params.env, len(firsts)), firsts, days, setup, options)
     plan = fitted._replace(forcing=plants.forcing, w0=jnp.asarray(firsts[:, 0], jnp.float32))
     search = _searcher(setup.static.env, setup.static.grid, setup.baselines.search_sweeps)
     return search(plan, actions), fitted, rejected
 
 
-@functools.cache
+@cache
 def _searcher(cfg: env.EnvConfig, grid: discretise.Discretiser, sweeps: int):
     """Table search on N farms' models at once: jitted (models, actions (N, S)) -> actions (N, S)."""
     return jax.jit(jax.vmap(lambda p, a: dp.search_table(a, p, cfg, grid, sweeps)))
-
-
-def per_farm(params: env.EnvParams, n: int) -> env.EnvParams:
-    """``params`` with a leading axis of ``n`` farms on every leaf."""
-    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x), (n, *jnp.shape(x))), params)
 
 
 def _lengths(name: str, options: Options, horizon: int) -> list[int]:
@@ -385,7 +380,7 @@ def _season(name: str, keys: Array, plants: env.EnvParams, q: Array, actions: Ar
     n, horizon = len(keys), setup.static.env.horizon
     carry, sd = jax.vmap(partial(stocked, options=options))(keys, plants, q, actions, policy=policy)
     firsts = np.stack([np.asarray(carry.w_hat), np.asarray(sd)], axis=1)
-    models = per_farm(setup.params.env, n) if models is None else models
+    models = env.repeated(setup.params.env, n) if models is None else models
     lengths = _lengths(name, options, horizon)
     run = {length: _segment(name, setup, rules, options, alpha, length) for length in set(lengths)}
     pieces, refused = [], 0
@@ -477,9 +472,9 @@ class Result(NamedTuple):
     outcome: robustness.Outcome  # metrics over the farms
     days: Day  # (N, horizon) NumPy leaves
     firsts: np.ndarray  # (N, 2), the stocking weighings: mean, sd, g
-    models: env.EnvParams  # the farms' models at the season's end (refitted for RECALIBRATED, REPLANNED)
+    models: env.EnvParams  # the farms' models at the season's end (refitted for REFITTED)
     median_mape_by_season: list[float]  # % (one entry unless the strategy learns)
-    refits_refused: int  # RECALIBRATED, REPLANNED: refits the calibration refused (the farm kept its model)
+    refits_refused: int  # REFITTED: refits the calibration refused (the farm kept its model)
 
 
 def summarise(name: str, found: Result, plants: env.EnvParams, target: float, nominal: growth.GrowthParams) -> dict:
@@ -494,7 +489,7 @@ def summarise(name: str, found: Result, plants: env.EnvParams, target: float, no
     row["estimate_error_pct"] = float(np.median(np.mean(np.abs(days.w_hat / true_w - 1.0), axis=1)) * 100)
     if "shield" in name:
         row["shield"] = {"restricted": float(np.mean(days.shield == 1)), "fallback": float(np.mean(days.shield == 2))}
-    if name in RECALIBRATED or name in REPLANNED:
+    if name in REFITTED:
         row["refits_refused"] = refused
     if name in RECALIBRATED:
         def error(values, k):  # median over the farms of |value / true - 1|, %

@@ -134,7 +134,7 @@ def _judged(task: tasks.Task, setup: config.Setup, learnt, names: tuple[str, ...
     rename = {by_suffix[x]: x for x in own}
     fields = {k: judge[k] for k in ("farms", "every", "n_weighed", "cv", "seed", "truth") if k in judge}
     options = seasons.Options(**fields, strategies=(*rename, *names), mpc_farms=settings.mpc_systems,
-                              seasons=REPLAN_SEASONS if set(rename) & set(seasons.REPLANNED) else 1)
+                              seasons=REPLAN_SEASONS)  # the others run the last season alone, on the same weighings
     if not deep and not len(learnt):
         learnt = np.zeros((1, *learnt.shape[1:]), np.float32)
     found, _ = seasons.simulate(setup, learnt, scenario, options)

@@ -419,7 +419,7 @@ def draw(key: Array, params: env.EnvParams, scenario: Scenario, n: int, system: 
     nominal = {name: _extend(getattr(params.forcing, name), n_days) for name in ("T", "DO", "UIA")}
     streams = {kind: jax.random.fold_in(key, number) for kind, number in _STREAMS.items()}
 
-    out = jax.tree_util.tree_map(lambda x: _broadcast(x, n), params)
+    out = env.repeated(params, n)
     if all(x is False for x in on.values()):
         return out  # nothing active: the nominal values, bit for bit
     drawn = jax.vmap(lambda i: _cage(i, streams, scenario, on, nominal, params))(jnp.arange(n, dtype=jnp.uint32))

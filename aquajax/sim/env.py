@@ -214,6 +214,12 @@ def window(params: EnvParams, t: Array, time_axis: int = -1) -> EnvParams:
                            series_start=jnp.asarray(t - 1, jnp.int32))
 
 
+def repeated(params, n: int):
+    """``params`` (any pytree of arrays) with a leading axis of ``n`` systems on every leaf: a
+    broadcast, the same values in each."""
+    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x), (n, *jnp.shape(x))), params)
+
+
 def batch_axes(params: EnvParams, axis: int | None) -> EnvParams:
     """A ``vmap`` ``in_axes`` prefix for ``params``: ``axis`` for every leaf but the scalar
     ``series_start`` of a :func:`window`, which all share."""
