@@ -6,9 +6,10 @@ import json
 import numpy as np
 import pytest
 
+from aquajax import config
 from aquajax.commands import leaderboard as leaderboard_command
 from aquajax.experiment import tasks
-from aquajax.reporting import leaderboard
+from aquajax.reporting import launch, leaderboard
 
 # name: (version, content hash). Changing a task (conf/task/<name>.yaml) without raising its
 # version fails here; with a new version, put the version and tasks.content_hash's value here.
@@ -73,15 +74,16 @@ def test_a_cell_is_computed_once_per_task_version(tmp_path, monkeypatch):
     assert cell["key"]["task_version"] == 1 and cell["key"]["task_hash"] == tasks.content_hash(task)
 
 
-@pytest.mark.slow  # a tiny table trained twice, three seasons of 4 farms replanned: make test-all
-def test_a_tabular_learner_has_replanned_cells_on_farms_judged_on_the_same_season(tmp_path):
-    """On farms the replanned tables are cells of their own (not on cages); the tables' cell is the
-    same whether the replanned ones are computed with it (three seasons) or not (one)."""
+@pytest.mark.slow  # a tiny table trained twice, three seasons of 4 farms replanned and learning: make test-all
+def test_a_tabular_learner_has_seasonal_cells_on_farms_judged_on_the_same_season(tmp_path):
+    """On farms the replanned and the learning tables are cells of their own (not on cages); the
+    tables' cell is the same whether those are computed with it (three seasons) or not (one)."""
     task = tasks.load("farm_weekly")
     task = task._replace(train=("reference.last_day=57", "discretise.w_max=80"), judge={**task.judge, "farms": 4})
     assert "q_learning+replan" not in leaderboard.policies(tasks.load("cage"))
     settings = leaderboard.Settings(seeds=2, episodes=200, mpc_systems=1)
-    wanted = ("q_learning", "q_learning+replan", "q_learning+replan+shield")
+    wanted = ("q_learning", "q_learning+replan", "q_learning+replan+shield", "q_learning+online",
+              "q_learning+dyna+shield")
     assert set(wanted) <= set(leaderboard.policies(task))
     together = leaderboard.compute(task, wanted, tmp_path / "a", settings, log=lambda _: None)
     alone = leaderboard.compute(task, ("q_learning",), tmp_path / "b", settings, log=lambda _: None)
@@ -116,3 +118,74 @@ def test_the_deep_learner_has_cells_alone_and_shielded(tmp_path):
         for policy in ("ppo", "ppo+shield"):
             assert cells[policy]["systems"] == systems  # both seeds' networks on every system
             assert all(np.isfinite(v) for v in cells[policy]["mape"].values()), (name, policy)
+
+
+# The cells as jobs of a Hydra launcher (aquajax.reporting.launch).
+TINY_CAGE = ("reference.last_day=57", "discretise.w_max=80")
+
+
+def test_missing_cells_are_grouped_into_jobs_a_learner_or_the_yardsticks_each(tmp_path):
+    task = tasks.load("farm_weekly")
+    settings = leaderboard.Settings(seeds=2)
+    wanted = ("inverse", "q_learning+replan", "ppo", "mpc", "q_learning", "double_q+shield")
+    assert leaderboard.jobs(task, wanted, tmp_path, settings) == (
+        ("double_q+shield",), ("q_learning", "q_learning+replan"), ("ppo",), ("mpc", "inverse"))
+    written = leaderboard.cell_path(tmp_path, task, "ppo")
+    written.parent.mkdir(parents=True)
+    written.write_text(json.dumps({"key": leaderboard._key(task, settings)}))
+    assert ("ppo",) not in leaderboard.jobs(task, wanted, tmp_path, settings)
+    assert ("ppo",) in leaderboard.jobs(task, wanted, tmp_path, settings._replace(seeds=3))  # another key
+
+
+@pytest.mark.slow  # two yardsticks compiled twice (10-20 s): make test-all
+def test_a_planned_job_writes_the_cells_a_call_without_launcher_writes(tmp_path):
+    task = tasks.load("cage")._replace(train=TINY_CAGE)
+    settings = leaderboard.Settings(seeds=1, episodes=20)
+    path, n_jobs = launch.plan([(task, ("inverse", "feedback", "q_learning"))], tmp_path / "a", settings)
+    assert n_jobs == 2 and json.loads(path.read_text())["jobs"][1]["policies"] == ["feedback", "inverse"]
+    launch.run_job(path, 1)
+    direct = leaderboard.compute(task, ("inverse", "feedback"), tmp_path / "b", settings, log=lambda _: None)
+    for policy in ("inverse", "feedback"):
+        cell = json.loads(leaderboard.cell_path(tmp_path / "a", task, policy).read_text())
+        assert cell["key"] == direct[policy]["key"] and cell["mape"] == direct[policy]["mape"]
+    assert leaderboard.jobs(task, ("inverse", "feedback", "q_learning"), tmp_path / "a", settings) == (("q_learning",),)
+    assert launch.plan([(task, ("inverse",))], tmp_path / "a", settings)[1] == 0  # nothing left to run
+
+
+def test_a_composition_inside_a_hydra_app_is_the_same_as_outside():
+    """A job runs inside Hydra's app, whose GlobalHydra is set: config.compose uses it."""
+    from hydra import initialize_config_dir
+
+    outside = config.compose(["system=tank", "train.seeds=3"])
+    with initialize_config_dir(config_dir=str(config.conf_dir()), version_base="1.3"):
+        assert config.compose(["system=tank", "train.seeds=3"]) == outside
+
+
+@pytest.mark.parametrize("words, message", [
+    (["launcher=nope"], "launcher='nope' is unknown; allowed: ['basic', 'joblib', 'joblib_2cores', 'local'"),
+    (["launcher=slurm", "hydra.launcher.partitio=cpu"], "launcher=slurm hydra.launcher.partitio=cpu: Could not "
+                                                         "override 'hydra.launcher.partitio'"),
+    (["hydra.launcher.partition=cpu"], "hydra.launcher.partition=cpu: hydra.* settings are the launcher's"),
+])
+def test_a_bad_launcher_is_a_one_line_error_before_any_job(tmp_path, capsys, words, message):
+    with pytest.raises(SystemExit):
+        leaderboard_command.main(["tasks=cage", "policies=inverse", f"out={tmp_path}", *words])
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"aquajax-leaderboard: error: {message}") and "\n" not in err
+    assert not any(tmp_path.iterdir())  # no plan, no cell
+    assert launch.check("slurm", ("hydra.launcher.partition=cpu", "hydra.launcher.timeout_min=240")) is None
+
+
+@pytest.mark.e2e  # the jobs start processes (joblib's workers, submitit's local jobs)
+@pytest.mark.parametrize("launcher", ["joblib_2cores", "local"])
+def test_the_cells_computed_through_a_launcher_are_the_cells_computed_in_process(tmp_path, monkeypatch, launcher):
+    task = tasks.load("cage")._replace(train=TINY_CAGE)
+    monkeypatch.setattr(tasks, "load", lambda name: task)
+    words = ["tasks=cage", "policies=q_learning,q_learning+shield,inverse", "seeds=1", "episodes=20"]
+    leaderboard_command.run(leaderboard_command.parse([*words, f"out={tmp_path / 'a'}", f"launcher={launcher}"]))
+    leaderboard_command.run(leaderboard_command.parse([*words, f"out={tmp_path / 'b'}"]))
+    launched, direct = (json.loads((tmp_path / x / "leaderboard.json").read_text())["cage"] for x in "ab")
+    for policy in ("q_learning", "q_learning+shield", "inverse"):
+        assert launched[policy]["mape"] == direct[policy]["mape"] and launched[policy]["key"] == direct[policy]["key"]
+    (plan,) = (tmp_path / "a" / "jobs").glob("*/plan.json")
+    assert len(json.loads(plan.read_text())["jobs"]) == 2  # the learner, the yardsticks

@@ -90,8 +90,11 @@ def compose(overrides: Sequence[str] = ()) -> Any:
     """The configuration ``aquajax-train`` would use with these overrides (a DictConfig)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
 
     check_overrides(overrides, sweeps=False)
+    if GlobalHydra.instance().is_initialized():  # inside a Hydra app on conf/ (a leaderboard job)
+        return hydra_compose(config_name="config", overrides=list(overrides))
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         return hydra_compose(config_name="config", overrides=list(overrides))
 

@@ -6,7 +6,8 @@ A learner's cell trains ``seeds`` runs with the task's ``train`` overrides and j
 tables (the deep learner, ``ppo``: their networks), pooled (on farms: farm i uses seed i mod
 seeds); ``<learner>+shield`` is the same policies inside the shield (computed with it); on a
 farms task ``<learner>+replan`` (and ``+replan+shield``) are its tables re-solved on each farm's
-refitted model between :data:`REPLAN_SEASONS` seasons, the last judged. The
+refitted model between :data:`REPLAN_SEASONS` seasons, the last judged, ``+online`` and ``+dyna``
+(each also ``+shield``) its tables learning at each weighing over those seasons. The
 yardsticks (every baseline on a ``cages`` task; MPC, recalibrated MPC, the chart with
 weighings, the inverses and the fine DP on a ``farms`` task) are solved on the task's nominal
 model. A cell already written for the same task version, aquajax version and settings is read
@@ -29,11 +30,14 @@ from aquajax.experiment import pipeline, robustness, tasks
 
 FARM_YARDSTICKS = ("mpc", "mpc_recalibrated", "feedback", "inverse", "inverse_recalibrated", "inverse_bias", "dp_fine")
 SHIELDED = "+shield"  # a learner's tables inside the shield: "<learner>+shield"
-REPLANNED = "+replan"  # on farms, a tabular learner's tables re-solved on each farm's refitted model between seasons
-REPLAN_SEASONS = 3  # the seasons a replanned cell runs (the last judged, on the same weighings as every cell's)
+# On farms, a tabular learner's tables going on from season to season: re-solved on each farm's refitted
+# model between seasons, or learning at each weighing by Q-learning (online) or by Dyna backups on the model.
+REPLANNED, ONLINE, DYNA = "+replan", "+online", "+dyna"
+REPLAN_SEASONS = 3  # the seasons a farms cell runs (the last judged, on the same weighings as every cell's)
 # A learner's policies, by suffix: the seasons strategy (aquajax.farm.seasons) that judges each on farms.
 FARM_STRATEGIES = {"": "table", SHIELDED: "table_shield", REPLANNED: "table_replan",
-                   REPLANNED + SHIELDED: "table_replan_shield"}
+                   REPLANNED + SHIELDED: "table_replan_shield", ONLINE: "table_online",
+                   ONLINE + SHIELDED: "table_online_shield", DYNA: "table_dyna", DYNA + SHIELDED: "table_dyna_shield"}
 
 
 class Settings(NamedTuple):
@@ -53,7 +57,7 @@ def yardsticks(task: tasks.Task) -> tuple[str, ...]:
 
 def suffixes(task: tasks.Task, learner: str) -> tuple[str, ...]:
     """The policies of ``learner`` on ``task``'s board, as suffixes of its name: alone and shielded;
-    on farms, a tabular learner's replanned tables too."""
+    on farms, a tabular learner's tables going on from season to season too (replanned, online, Dyna)."""
     if task.judge["kind"] == "farms" and learner not in learners.DEEP:
         return tuple(FARM_STRATEGIES)
     return ("", SHIELDED)
@@ -141,48 +145,59 @@ def _judged(task: tasks.Task, setup: config.Setup, learnt, names: tuple[str, ...
     return {rename.get(name, name): (result.outcome, target) for name, result in found.items()}
 
 
+def _read(out: Path, task: tasks.Task, policy: str, key: dict) -> dict | None:
+    """The cell of ``policy`` written for ``key``, or None."""
+    path = cell_path(out, task, policy)
+    if path.is_file():
+        cell = json.loads(path.read_text())
+        return cell if cell["key"] == key else None
+    return None
+
+
+def jobs(task: tasks.Task, wanted: tuple[str, ...], out: Path, settings: Settings | None = None
+         ) -> tuple[tuple[str, ...], ...]:
+    """The cells of ``wanted`` not yet written for their key, grouped as they are computed: each
+    learner's (trained once) and the yardsticks' (solved together); independent jobs."""
+    key = _key(task, Settings() if settings is None else settings)
+    missing = [p for p in wanted if _read(out, task, p, key) is None]
+    groups = [tuple(learner + x for x in suffixes(task, learner) if learner + x in missing)
+              for learner in learner_names()]
+    groups.append(tuple(p for p in yardsticks(task) if p in missing))
+    return tuple(group for group in groups if group)
+
+
+def _computed(task: tasks.Task, group: tuple[str, ...], settings: Settings, log) -> dict[str, dict]:
+    """Policy -> row of one job of :func:`jobs`: a learner trained and its policies judged, or the
+    yardsticks solved and judged."""
+    learner = group[0].partition("+")[0]
+    if learner not in learner_names():
+        log(f"[aquajax] leaderboard: {task.name} v{task.version}: the yardsticks {','.join(group)}")
+        setup = _setup(task, learner_names()[0], settings)
+        q = np.zeros((0, setup.static.grid.n_states, setup.static.env.n_actions), np.float32)
+        return {name: _row(outcome, target, outcome.seconds)
+                for name, (outcome, target) in _judged(task, setup, q, group, (), settings).items()}
+    log(f"[aquajax] leaderboard: {task.name} v{task.version}: training {learner} ({settings.seeds} seeds)")
+    t0 = time.perf_counter()
+    setup = _setup(task, learner, settings)
+    learnt = _trained(setup)
+    trained = time.perf_counter() - t0
+    own = tuple(policy.removeprefix(learner) for policy in group)
+    judged = _judged(task, setup, learnt, (), own, settings)
+    return {learner + x: _row(judged[x][0], judged[x][1], trained + judged[x][0].seconds) for x in own}
+
+
 def compute(task: tasks.Task, wanted: tuple[str, ...], out: Path, settings: Settings | None = None,
             log=print) -> dict[str, dict]:
     """Policy -> cell of every policy of ``wanted`` on ``task``: read back where written for the
-    same key, else computed (a learner and its shielded tables together; the yardsticks in one
-    go) and written."""
+    same key, else computed job by job (:func:`jobs`) and written."""
     settings = Settings() if settings is None else settings
     key = _key(task, settings)
-    cells, missing = {}, []
-    for policy in wanted:
-        path = cell_path(out, task, policy)
-        if path.is_file() and json.loads(path.read_text())["key"] == key:
-            cells[policy] = json.loads(path.read_text())
-        else:
-            missing.append(policy)
-
-    def write(policy, row):
-        cells[policy] = {"key": key, "policy": policy, **row}
-        path = cell_path(out, task, policy)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(cells[policy], indent=2) + "\n")
-
-    for learner in learner_names():
-        own = tuple(x for x in suffixes(task, learner) if learner + x in missing)
-        if not own:
-            continue
-        log(f"[aquajax] leaderboard: {task.name} v{task.version}: training {learner} ({settings.seeds} seeds)")
-        t0 = time.perf_counter()
-        setup = _setup(task, learner, settings)
-        learnt = _trained(setup)
-        trained = time.perf_counter() - t0
-        judged = _judged(task, setup, learnt, (), own, settings)
-        for x in own:
-            outcome, target = judged[x]
-            write(learner + x, _row(outcome, target, trained + outcome.seconds))
-    names = tuple(p for p in yardsticks(task) if p in missing)
-    if names:
-        log(f"[aquajax] leaderboard: {task.name} v{task.version}: the yardsticks {','.join(names)}")
-        setup = _setup(task, learner_names()[0], settings)
-        q = np.zeros((0, setup.static.grid.n_states, setup.static.env.n_actions), np.float32)
-        for name, (outcome, target) in _judged(task, setup, q, names, (), settings).items():
-            write(name, _row(outcome, target, outcome.seconds))
-    return {policy: cells[policy] for policy in wanted}
+    for group in jobs(task, wanted, out, settings):
+        for policy, row in _computed(task, group, settings, log).items():
+            path = cell_path(out, task, policy)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps({"key": key, "policy": policy, **row}, indent=2) + "\n")
+    return {policy: _read(out, task, policy, key) for policy in wanted}
 
 
 def markdown(board: dict[str, dict[str, dict]]) -> str:
