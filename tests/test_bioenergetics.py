@@ -163,3 +163,23 @@ def test_calibration_recovers_the_bioenergetics_coefficients(tmp_path):
     with pytest.raises(ValueError, match=r"fit=\['h'\]: fit at least one of \['ED_food'.*\(growth=tilapia_fb4, "
                                          r"model bioenergetics\)"):
         calibrate.calibrate(path, calibrate.Options(preset="tilapia_fb4", fit=("h",)))
+
+
+def test_calibration_fits_the_temperature_functions_within_their_order(tmp_path):
+    """CTO, CTM, RTO and RTM are fittable; each moves less than half the narrowest gap of its chain
+    (T_low < CTO < CTM, RTO < RTM), so any fit is a valid parameter set."""
+    truth = growth.preset("tilapia_fb4", CTO=28.5)
+    path = tmp_path / "records.csv"
+    rows = farmsim.simulated(truth, days=120, level=0.5, every=7, w0=10.0, temperature=24.0)
+    records.write(path, [dict(row, temperature=24.0) for row in rows])
+    found = calibrate.calibrate(path, calibrate.Options(preset="tilapia_fb4", fit=("CTO",)))
+    assert found["coefficients"]["CTO"]["used"] == pytest.approx(28.5, abs=0.02)
+    names = ("ED_food", "CTO", "CTM", "RTO", "RTM")
+    found = calibrate.calibrate(path, calibrate.Options(preset="tilapia_fb4", fit=names))
+    used = {name: found["coefficients"][name]["used"] for name in names}
+    growth.validate(growth.preset("tilapia_fb4", **used))  # what every other command checks
+    assert float(calibrate.temperature_reach(FB4, "CTO")) == pytest.approx(3.4993)  # half of CTM - CTO = 7
+    assert float(calibrate.temperature_reach(FB4, "RTM")) == pytest.approx(1.9996)  # half of RTM - RTO = 4
+    for name in bioenergetics.TEMPERATURES:
+        assert abs(used[name] - growth.PRESETS["tilapia_fb4"][name]) <= float(
+            calibrate.temperature_reach(FB4, name)) + 1e-4, (name, used[name])

@@ -189,8 +189,8 @@ def test_fitted_temperatures_stay_in_the_models_valid_region(tmp_path):
                                  calibrate.Options(preset="paper", fit=("h", "Tmin", "Topt", "Tmax")))
     used = {name: c["used"] for name, c in result["coefficients"].items()}
     growth.validate(growth.preset("paper", **used))  # what every other command checks
-    reach = float(calibrate.temperature_reach(growth.preset("paper")))
     for name in yang.TEMPERATURES:
+        reach = float(calibrate.temperature_reach(growth.preset("paper"), name))
         assert abs(used[name] - growth.PRESETS["paper"][name]) <= reach + 1e-4, (name, used[name])
 
 

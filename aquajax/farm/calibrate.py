@@ -4,8 +4,9 @@ The model starts at the first weighing's mean weight and is stepped daily (the e
 one day) through the records' rations and water; each ration becomes the feeding level the model
 defines, ``f = feed_g / (ration_max * w)`` on the model's own weight ``w``, capped at 1 (fish eat
 at most the maximal ration). The listed coefficients (default ``h`` and ``kmin``) are fitted on a
-log scale, within ``bounds`` times their preset value either way (``Topt``, ``Tmin``, ``Tmax``
-within just under half their narrowest gap, so that ``Tmin < Topt < Tmax``), by optax's L-BFGS (or
+log scale, within ``bounds`` times their preset value either way (a temperature within just under
+half the narrowest gap of its chain, so that ``Tmin < Topt < Tmax``, ``T_low < CTO < CTM`` and
+``RTO < RTM`` hold: :func:`temperature_reach`), by optax's L-BFGS (or
 Adam), through the jitted model, to the weighings after the first (of every cage, for records of
 several cages: shared coefficients, each cage from its own first weighing):
 
@@ -214,22 +215,25 @@ def fit(names: tuple[str, ...], base: growth.GrowthParams, data: Data, options: 
                converged=bool(converged))
 
 
-def temperature_reach(base: growth.GrowthParams):
-    """How far (degC) each of Topt, Tmin and Tmax may move from ``base`` in a fit: just under half
-    the narrower of the gaps Topt - Tmin and Tmax - Topt, so Tmin < Topt < Tmax always holds (0 for
-    a model with no fittable temperatures)."""
-    if not growth.model_of(base).TEMPERATURES:
+def temperature_reach(base: growth.GrowthParams, name: str):
+    """How far (degC) the temperature ``name`` may move from ``base`` in a fit: just under half the
+    narrowest gap of its chain in the model's ``TEMPERATURE_ORDER`` (Tmin, Topt, Tmax; T_low, CTO,
+    CTM; RTO, RTM), so the chain's order always holds (0 for a coefficient that is no temperature)."""
+    if name not in growth.model_of(base).TEMPERATURES:
         return jnp.float32(0.0)
-    return 0.4999 * jnp.minimum(jnp.float32(base.Topt) - base.Tmin, jnp.float32(base.Tmax) - base.Topt)
+    (chain,) = [c for c in growth.model_of(base).TEMPERATURE_ORDER if name in c]
+    values = [jnp.float32(getattr(base, n)) for n in chain]
+    return 0.4999 * functools.reduce(jnp.minimum, [b - a for a, b in zip(values, values[1:], strict=False)])
 
 
 def bounded(names: tuple[str, ...], base: growth.GrowthParams, bounds: float):
     """``u -> log coefficients``: each coefficient within ``bounds`` times its ``base`` value either
-    way (a tanh of the unbounded ``u``, 0 at ``base``), the temperatures Topt, Tmin and Tmax within
-    :func:`temperature_reach` of theirs instead."""
+    way (a tanh of the unbounded ``u``, 0 at ``base``), a temperature within
+    :func:`temperature_reach` of its value instead."""
     values = jnp.stack([jnp.float32(getattr(base, n)) for n in names])
     is_temperature = jnp.asarray([n in growth.model_of(base).TEMPERATURES for n in names])
-    reach, scale = temperature_reach(base), jnp.float32(math.log(bounds))
+    reach = jnp.stack([temperature_reach(base, n) for n in names])
+    scale = jnp.float32(math.log(bounds))
 
     def to_log(u):
         return jnp.where(is_temperature, jnp.log(values + reach * jnp.tanh(u)), jnp.log(values) + scale * jnp.tanh(u))
@@ -240,7 +244,7 @@ def bounded(names: tuple[str, ...], base: growth.GrowthParams, bounds: float):
 def at_bound(name: str, log_value: float, base: growth.GrowthParams, bounds: float) -> bool:
     """Whether a fitted coefficient ends at its bound (:func:`bounded`)."""
     if name in growth.model_of(base).TEMPERATURES:
-        return abs(math.exp(log_value) - float(getattr(base, name))) > 0.999 * float(temperature_reach(base))
+        return abs(math.exp(log_value) - float(getattr(base, name))) > 0.999 * float(temperature_reach(base, name))
     return abs(log_value - math.log(getattr(base, name))) > math.log(bounds) * 0.999
 
 
@@ -323,8 +327,8 @@ def _assessed(names, base, data, options: Options, known_scale: bool):
         if reason is None and not math.isfinite(se):
             reason = "no residual degrees of freedom to estimate the error from (give n_weighed and weight_sd)"
         elif reason is None and ends_at_bound:
-            where = (f"preset +- {float(temperature_reach(base)):.3g} C" if name in growth.model_of(base).TEMPERATURES
-                     else f"preset x or / bounds={options.bounds:g}")
+            reach = float(temperature_reach(base, name))
+            where = f"preset +- {reach:.3g} C" if reach else f"preset x or / bounds={options.bounds:g}"
             reason = f"the fit ends at its bound ({where}): the records do not hold it"
         elif reason is None and se > LOOSE_SE:
             reason = (f"its 95 % interval spans a factor {math.exp(2 * Z95 * se):.3g}: the records barely "

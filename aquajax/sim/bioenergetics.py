@@ -38,9 +38,13 @@ DRAWN = ("CA", "RA")  # the coefficients disturbance.h_rel_sd and kmin_rel_sd dr
 # aquajax-calibrate's, on a log scale within bounds (FA, UA and SDA, shares below 1, are not). Records give
 # the ration eaten in grams, so CA (the ceiling) moves a fit only where fish are fed to it: ED_food,
 # the energy a gram of feed brings, is the consumption side's coefficient a fit can see.
-FITTABLE = ("ED_food", "RA", "CA", "CB", "RB")
+# The temperature functions' optima and maxima too (each moving less than half the gap to its neighbours:
+# T_low < CTO < CTM, RTO < RTM hold); not CQ and RQ, whose log-scale bounds would let them below 1, where
+# equation 2 is undefined.
+FITTABLE = ("ED_food", "RA", "CA", "CB", "RB", "CTO", "CTM", "RTO", "RTM")
 CALIBRATED = ("ED_food", "RA")  # what a calibration fits by default: the gain of a gram eaten, and maintenance
-TEMPERATURES = ()  # fitted coefficients that are temperatures: none
+TEMPERATURES = ("CTO", "CTM", "RTO", "RTM")  # fitted coefficients that are temperatures
+TEMPERATURE_ORDER = (("T_low", "CTO", "CTM"), ("RTO", "RTM"))  # coefficients that stay in increasing order
 OXYCALORIFIC = 13560.0  # J per g O2 respired (Hanson et al. 1997)
 
 

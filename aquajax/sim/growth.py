@@ -32,7 +32,8 @@ coefficients (a NamedTuple: its presets' fields); ``PRESETS``; ``TEMPERATURE_RAN
 of the coefficients bounding the valid temperatures; ``WATER_FACTOR``, what ``water_factor``
 computes as a message names it; ``DRAWN``, the consumption and maintenance coefficients a
 disturbance draws; ``CALIBRATED``, ``FITTABLE`` and ``TEMPERATURES``, the coefficients a
-calibration fits by default, those it may fit and those of them that are temperatures; and the
+calibration fits by default, those it may fit and those of them that are temperatures;
+``TEMPERATURE_ORDER``, chains of coefficients that must stay in increasing order; and the
 functions ``validate``, ``temperature_range``, ``optimal_temperature``,
 ``oxygen_and_ammonia_limits``, ``max_ration``, ``dissolved_factors``, ``water_factor``,
 ``affine_rate``, ``growth_rate`` and ``daily_ration``."""

@@ -29,6 +29,7 @@ DRAWN = ("h", "kmin")  # the coefficients disturbance.h_rel_sd and kmin_rel_sd d
 CALIBRATED = ("h", "kmin")  # what a calibration fits by default
 FITTABLE = ("h", "kmin", "m", "n", "b", "a", "rho", "j", "kappa", "Topt", "Tmin", "Tmax")  # aquajax-calibrate's
 TEMPERATURES = ("Topt", "Tmin", "Tmax")  # fitted coefficients that are temperatures (a fit keeps Tmin < Topt < Tmax)
+TEMPERATURE_ORDER = (("Tmin", "Topt", "Tmax"),)  # coefficients that stay in increasing order, each chain
 
 
 class GrowthParams(NamedTuple):
