@@ -173,7 +173,10 @@ def test_a_bad_launcher_is_a_one_line_error_before_any_job(tmp_path, capsys, wor
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"aquajax-leaderboard: error: {message}") and "\n" not in err
     assert not any(tmp_path.iterdir())  # no plan, no cell
-    assert launch.check("slurm", ("hydra.launcher.partition=cpu", "hydra.launcher.timeout_min=240")) is None
+    words = ("hydra.launcher.partition=cpu", "hydra.launcher.timeout_min=240",
+             "+hydra.launcher.additional_parameters.account=me")
+    assert leaderboard_command.parse(["launcher=slurm", *words]).hydra == words
+    assert launch.check("slurm", words) is None
 
 
 @pytest.mark.e2e  # the jobs start processes (joblib's workers, submitit's local jobs)

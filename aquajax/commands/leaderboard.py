@@ -45,8 +45,9 @@ class Settings:
     mpc: int = settings.option(_D.mpc_systems, at_least(1), "cages or farms MPC runs on (the first ones)")
     launcher: str | None = settings.option(None, help="compute the missing cells as jobs of this Hydra launcher "
                                            "(conf/hydra/launcher/ or a plugin's; null: in this process)")
-    hydra: tuple[str, ...] = settings.option((), help="hydra.KEY=V words: the launcher's settings "
-                                             "(hydra.launcher.partition=P; with launcher= only)", key="hydra.*")
+    hydra: tuple[str, ...] = settings.option((), help="hydra.KEY=V words (+hydra.KEY=V adds one): the launcher's "
+                                             "settings, e.g. hydra.launcher.partition=P; with launcher= only",
+                                             key="hydra.*")
 
 
 def check(chosen: Settings) -> list[tuple[tasks.Task, tuple[str, ...]]]:
@@ -104,8 +105,8 @@ def parse(argv: list[str] | None) -> Settings:
         "\n  aquajax-leaderboard launcher=slurm hydra.launcher.partition=cpu out=/shared/leaderboard")
     parser.add_argument("settings", nargs="*", metavar="key=value", help="the settings below")
     words = parser.parse_args(argv).settings
-    hydra = tuple(w for w in words if w.startswith("hydra."))
-    chosen = settings.parse(Settings, [w for w in words if not w.startswith("hydra.")])
+    hydra = tuple(w for w in words if w.lstrip("+~").startswith("hydra."))  # Hydra's grammar: +key adds, ~key drops
+    chosen = settings.parse(Settings, [w for w in words if w not in hydra])
     return dataclasses.replace(chosen, hydra=hydra)
 
 
