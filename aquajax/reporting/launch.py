@@ -9,6 +9,7 @@ plugins' ``basic``, ``joblib``, ``submitit_local``, ``submitit_slurm``), with ``
 (``hydra.launcher.partition=gpu``). Each job computes its cells and writes them under ``OUT/cells/``,
 exactly as a call without a launcher would; the call waits for every job, then reads the board back.
 On a cluster, ``OUT`` (the plan, the cells, the jobs' logs) must be on a filesystem the nodes share.
+One job by hand, in this process: ``python -m aquajax.reporting.launch plan=PLAN job=3``.
 """
 
 from __future__ import annotations
