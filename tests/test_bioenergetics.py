@@ -165,21 +165,32 @@ def test_calibration_recovers_the_bioenergetics_coefficients(tmp_path):
         calibrate.calibrate(path, calibrate.Options(preset="tilapia_fb4", fit=("h",)))
 
 
-def test_calibration_fits_the_temperature_functions_within_their_order(tmp_path):
-    """CTO, CTM, RTO and RTM are fittable; each moves less than half the narrowest gap of its chain
-    (T_low < CTO < CTM, RTO < RTM), so any fit is a valid parameter set."""
-    truth = growth.preset("tilapia_fb4", CTO=28.5)
+def _at_24_c(tmp_path):
+    """Records of fish whose consumption peaks at 28.5 C (the preset: 30 C), in water at 24 C."""
     path = tmp_path / "records.csv"
-    rows = farmsim.simulated(truth, days=120, level=0.5, every=7, w0=10.0, temperature=24.0)
+    rows = farmsim.simulated(growth.preset("tilapia_fb4", CTO=28.5), days=120, level=0.5, every=7, w0=10.0,
+                             temperature=24.0)
     records.write(path, [dict(row, temperature=24.0) for row in rows])
+    return path
+
+
+def test_a_fitted_temperature_moves_less_than_half_the_narrowest_gap_of_its_chain():
+    assert float(calibrate.temperature_reach(FB4, "CTO")) == pytest.approx(3.4993)  # T_low 15 < CTO 30 < CTM 37
+    assert float(calibrate.temperature_reach(FB4, "RTM")) == pytest.approx(1.9996)  # RTO 37 < RTM 41
+    assert float(calibrate.temperature_reach(FB4, "RA")) == 0.0  # no temperature: bounded by bounds=
+
+
+@pytest.mark.slow  # two fits compiled (10-30 s): make test-all
+def test_calibration_fits_the_temperature_functions_and_keeps_their_order(tmp_path):
+    """CTO is recovered from fish in water at 24 C; CTO, CTM, RTO and RTM fitted together stay in
+    their chains' order (T_low < CTO < CTM, RTO < RTM), so any fit is a valid parameter set."""
+    path = _at_24_c(tmp_path)
     found = calibrate.calibrate(path, calibrate.Options(preset="tilapia_fb4", fit=("CTO",)))
     assert found["coefficients"]["CTO"]["used"] == pytest.approx(28.5, abs=0.02)
     names = ("ED_food", "CTO", "CTM", "RTO", "RTM")
     found = calibrate.calibrate(path, calibrate.Options(preset="tilapia_fb4", fit=names))
     used = {name: found["coefficients"][name]["used"] for name in names}
     growth.validate(growth.preset("tilapia_fb4", **used))  # what every other command checks
-    assert float(calibrate.temperature_reach(FB4, "CTO")) == pytest.approx(3.4993)  # half of CTM - CTO = 7
-    assert float(calibrate.temperature_reach(FB4, "RTM")) == pytest.approx(1.9996)  # half of RTM - RTO = 4
     for name in bioenergetics.TEMPERATURES:
         assert abs(used[name] - growth.PRESETS["tilapia_fb4"][name]) <= float(
             calibrate.temperature_reach(FB4, name)) + 1e-4, (name, used[name])
