@@ -191,6 +191,6 @@ def test_calibration_fits_the_temperature_functions_and_keeps_their_order(tmp_pa
     found = calibrate.calibrate(path, calibrate.Options(preset="tilapia_fb4", fit=names))
     used = {name: found["coefficients"][name]["used"] for name in names}
     growth.validate(growth.preset("tilapia_fb4", **used))  # what every other command checks
-    for name in bioenergetics.TEMPERATURES:
+    for name in growth.fitted_temperatures(FB4):
         assert abs(used[name] - growth.PRESETS["tilapia_fb4"][name]) <= float(
             calibrate.temperature_reach(FB4, name)) + 1e-4, (name, used[name])

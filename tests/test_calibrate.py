@@ -10,7 +10,7 @@ import pytest
 from aquajax import config
 from aquajax.commands import calibrate as calibrate_command
 from aquajax.farm import calibrate, farmsim, records
-from aquajax.sim import forcing, growth, yang
+from aquajax.sim import forcing, growth
 
 TRUE = dict(h=0.75, kmin=0.0016)
 
@@ -189,7 +189,7 @@ def test_fitted_temperatures_stay_in_the_models_valid_region(tmp_path):
                                  calibrate.Options(preset="paper", fit=("h", "Tmin", "Topt", "Tmax")))
     used = {name: c["used"] for name, c in result["coefficients"].items()}
     growth.validate(growth.preset("paper", **used))  # what every other command checks
-    for name in yang.TEMPERATURES:
+    for name in growth.fitted_temperatures(growth.preset("paper")):
         reach = float(calibrate.temperature_reach(growth.preset("paper"), name))
         assert abs(used[name] - growth.PRESETS["paper"][name]) <= reach + 1e-4, (name, used[name])
 

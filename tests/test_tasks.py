@@ -23,6 +23,7 @@ VERSIONS = {
     "farm_weekly": (1, "f6e05b827ceb9f4f"),
     "tank": (1, "e56c71782fb42558"),
 }
+TINY_CAGE = ("reference.last_day=57", "discretise.w_max=80")  # 57 days, weights to 80 g: small tables
 
 
 def test_every_task_is_held_to_its_version():
@@ -54,7 +55,7 @@ def test_the_benchmark_tasks_are_there():
 
 
 def test_a_cell_is_computed_once_per_task_version(tmp_path, monkeypatch):
-    task = tasks.load("cage")._replace(train=("reference.last_day=57", "discretise.w_max=80"))
+    task = tasks.load("cage")._replace(train=TINY_CAGE)
     monkeypatch.setattr(tasks, "load", lambda name: task)
     settings = leaderboard.Settings(seeds=2, episodes=200)
     wanted = ("q_learning", "q_learning+shield", "inverse")
@@ -79,7 +80,7 @@ def test_a_tabular_learner_has_seasonal_cells_on_farms_judged_on_the_same_season
     """On farms the replanned and the learning tables are cells of their own (not on cages); the
     tables' cell is the same whether those are computed with it (three seasons) or not (one)."""
     task = tasks.load("farm_weekly")
-    task = task._replace(train=("reference.last_day=57", "discretise.w_max=80"), judge={**task.judge, "farms": 4})
+    task = task._replace(train=TINY_CAGE, judge={**task.judge, "farms": 4})
     assert "q_learning+replan" not in leaderboard.policies(tasks.load("cage"))
     settings = leaderboard.Settings(seeds=2, episodes=200, mpc_systems=1)
     wanted = ("q_learning", "q_learning+replan", "q_learning+replan+shield", "q_learning+online",
@@ -102,7 +103,7 @@ def test_bad_leaderboard_settings_are_one_line_errors(capsys):
     assert err.startswith("aquajax-leaderboard: error: policies=psychic: not a policy of task cage") and "\n" not in err
 
 
-TINY_PPO = ("reference.last_day=57", "discretise.w_max=80", "learner.chunks=2", "learner.rejax.total_timesteps=2048",
+TINY_PPO = (*TINY_CAGE, "learner.chunks=2", "learner.rejax.total_timesteps=2048",
             "learner.rejax.num_envs=8", "learner.rejax.num_steps=32", "learner.rejax.num_minibatches=4",
             "learner.rejax.num_epochs=2")
 
@@ -121,7 +122,6 @@ def test_the_deep_learner_has_cells_alone_and_shielded(tmp_path):
 
 
 # The cells as jobs of a Hydra launcher (aquajax.reporting.launch).
-TINY_CAGE = ("reference.last_day=57", "discretise.w_max=80")
 
 
 def test_missing_cells_are_grouped_into_jobs_a_learner_or_the_yardsticks_each(tmp_path):

@@ -219,7 +219,7 @@ def temperature_reach(base: growth.GrowthParams, name: str):
     """How far (degC) the temperature ``name`` may move from ``base`` in a fit: just under half the
     narrowest gap of its chain in the model's ``TEMPERATURE_ORDER`` (Tmin, Topt, Tmax; T_low, CTO,
     CTM; RTO, RTM), so the chain's order always holds (0 for a coefficient that is no temperature)."""
-    if name not in growth.model_of(base).TEMPERATURES:
+    if name not in growth.fitted_temperatures(base):
         return jnp.float32(0.0)
     (chain,) = [c for c in growth.model_of(base).TEMPERATURE_ORDER if name in c]
     values = [jnp.float32(getattr(base, n)) for n in chain]
@@ -231,7 +231,7 @@ def bounded(names: tuple[str, ...], base: growth.GrowthParams, bounds: float):
     way (a tanh of the unbounded ``u``, 0 at ``base``), a temperature within
     :func:`temperature_reach` of its value instead."""
     values = jnp.stack([jnp.float32(getattr(base, n)) for n in names])
-    is_temperature = jnp.asarray([n in growth.model_of(base).TEMPERATURES for n in names])
+    is_temperature = jnp.asarray([n in growth.fitted_temperatures(base) for n in names])
     reach = jnp.stack([temperature_reach(base, n) for n in names])
     scale = jnp.float32(math.log(bounds))
 
@@ -243,7 +243,7 @@ def bounded(names: tuple[str, ...], base: growth.GrowthParams, bounds: float):
 
 def at_bound(name: str, log_value: float, base: growth.GrowthParams, bounds: float) -> bool:
     """Whether a fitted coefficient ends at its bound (:func:`bounded`)."""
-    if name in growth.model_of(base).TEMPERATURES:
+    if name in growth.fitted_temperatures(base):
         return abs(math.exp(log_value) - float(getattr(base, name))) > 0.999 * float(temperature_reach(base, name))
     return abs(log_value - math.log(getattr(base, name))) > math.log(bounds) * 0.999
 

@@ -65,8 +65,9 @@ def check(launcher: str, overrides: tuple[str, ...]) -> None:
     from hydra import compose, initialize_config_dir
     from hydra.errors import HydraException
 
-    if launcher not in launchers():
-        raise ValueError(f"launcher={launcher!r} is unknown; allowed: {list(launchers())}")
+    allowed = launchers()
+    if launcher not in allowed:
+        raise ValueError(f"launcher={launcher!r} is unknown; allowed: {list(allowed)}")
     _register()
     try:
         with initialize_config_dir(config_dir=str(setups.conf_dir()), version_base="1.3"):
@@ -84,10 +85,10 @@ def plan(board: list[tuple[tasks.Task, tuple[str, ...]]], out: Path, settings: l
                for task, wanted in board for group in leaderboard.jobs(task, wanted, out, settings)]
     if not entries:
         return None, 0
-    (Path(out) / "jobs").mkdir(parents=True, exist_ok=True)
-    stamp = time.strftime("%Y-%m-%d_%H-%M-%S_")
-    path = Path(tempfile.mkdtemp(prefix=stamp, dir=Path(out).resolve() / "jobs")) / "plan.json"  # one per call
-    path.write_text(json.dumps({"out": str(Path(out).resolve()), "settings": settings._asdict(),
+    out = Path(out).resolve()
+    (out / "jobs").mkdir(parents=True, exist_ok=True)
+    path = Path(tempfile.mkdtemp(prefix=time.strftime("%Y-%m-%d_%H-%M-%S_"), dir=out / "jobs")) / "plan.json"
+    path.write_text(json.dumps({"out": str(out), "settings": settings._asdict(),
                                 "jobs": entries}, indent=2) + "\n")
     return path, len(entries)
 

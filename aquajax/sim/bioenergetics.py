@@ -43,8 +43,7 @@ DRAWN = ("CA", "RA")  # the coefficients disturbance.h_rel_sd and kmin_rel_sd dr
 # equation 2 is undefined.
 FITTABLE = ("ED_food", "RA", "CA", "CB", "RB", "CTO", "CTM", "RTO", "RTM")
 CALIBRATED = ("ED_food", "RA")  # what a calibration fits by default: the gain of a gram eaten, and maintenance
-TEMPERATURES = ("CTO", "CTM", "RTO", "RTM")  # fitted coefficients that are temperatures
-TEMPERATURE_ORDER = (("T_low", "CTO", "CTM"), ("RTO", "RTM"))  # coefficients that stay in increasing order
+TEMPERATURE_ORDER = (("T_low", "CTO", "CTM"), ("RTO", "RTM"))  # temperatures that stay in increasing order
 OXYCALORIFIC = 13560.0  # J per g O2 respired (Hanson et al. 1997)
 
 

@@ -384,12 +384,6 @@ def _switches(s: Scenario, system: str) -> dict[str, Any]:
             "h": _on(s.h_rel_sd), "kmin": _on(s.kmin_rel_sd), "w0": _on(s.stocking_rel_sd)}
 
 
-def _broadcast(x, n: int) -> Array:
-    """``x`` with a leading axis ``n`` (a broadcast, the same values)."""
-    x = jnp.asarray(x)
-    return jnp.broadcast_to(x, (n, *x.shape))
-
-
 def draw(key: Array, params: env.EnvParams, scenario: Scenario, n: int, system: str) -> env.EnvParams:
     """``n`` disturbed copies of ``params`` under ``scenario`` (see the module docstring).
 
@@ -429,7 +423,7 @@ def draw(key: Array, params: env.EnvParams, scenario: Scenario, n: int, system: 
 
     forcing = out.forcing
     if forcing_touched:
-        forcing = forcing._replace(**{name: take(name, _broadcast(nominal[name], n)) for name in ("T", "DO", "UIA")})
+        forcing = forcing._replace(**{name: take(name, env.repeated(nominal[name], n)) for name in ("T", "DO", "UIA")})
     eat, keep = growth.drawn(out.growth)
     coefficients = out.growth._replace(**{eat: take("h", getattr(out.growth, eat)),
                                           keep: take("kmin", getattr(out.growth, keep))})

@@ -31,9 +31,9 @@ MODELS: dict[str, ModuleType] = {}
 coefficients (a NamedTuple: its presets' fields); ``PRESETS``; ``TEMPERATURE_RANGE``, the names
 of the coefficients bounding the valid temperatures; ``WATER_FACTOR``, what ``water_factor``
 computes as a message names it; ``DRAWN``, the consumption and maintenance coefficients a
-disturbance draws; ``CALIBRATED``, ``FITTABLE`` and ``TEMPERATURES``, the coefficients a
-calibration fits by default, those it may fit and those of them that are temperatures;
-``TEMPERATURE_ORDER``, chains of coefficients that must stay in increasing order; and the
+disturbance draws; ``CALIBRATED`` and ``FITTABLE``, the coefficients a calibration fits by
+default and those it may fit; ``TEMPERATURE_ORDER``, chains of temperatures that must stay in
+increasing order (:func:`fitted_temperatures`); and the
 functions ``validate``, ``temperature_range``, ``optimal_temperature``,
 ``oxygen_and_ammonia_limits``, ``max_ration``, ``dissolved_factors``, ``water_factor``,
 ``affine_rate``, ``growth_rate`` and ``daily_ration``."""
@@ -76,6 +76,12 @@ def presets_of(params: Coefficients) -> tuple[str, ...]:
 def all_fittable() -> tuple[str, ...]:
     """The coefficients a calibration may fit, of every model (each once)."""
     return tuple(dict.fromkeys(name for m in MODELS.values() for name in m.FITTABLE))
+
+
+def fitted_temperatures(params: Coefficients) -> tuple[str, ...]:
+    """The fittable coefficients of ``params``'s model that are temperatures: those in its ``TEMPERATURE_ORDER``."""
+    model = model_of(params)
+    return tuple(n for n in model.FITTABLE if any(n in chain for chain in model.TEMPERATURE_ORDER))
 
 
 def all_fields() -> tuple[str, ...]:

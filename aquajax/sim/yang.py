@@ -28,8 +28,7 @@ WATER_FACTOR = "tau(T) sigma(DO) v(UIA)"  # what water_factor computes, as messa
 DRAWN = ("h", "kmin")  # the coefficients disturbance.h_rel_sd and kmin_rel_sd draw: consumption, maintenance
 CALIBRATED = ("h", "kmin")  # what a calibration fits by default
 FITTABLE = ("h", "kmin", "m", "n", "b", "a", "rho", "j", "kappa", "Topt", "Tmin", "Tmax")  # aquajax-calibrate's
-TEMPERATURES = ("Topt", "Tmin", "Tmax")  # fitted coefficients that are temperatures (a fit keeps Tmin < Topt < Tmax)
-TEMPERATURE_ORDER = (("Tmin", "Topt", "Tmax"),)  # coefficients that stay in increasing order, each chain
+TEMPERATURE_ORDER = (("Tmin", "Topt", "Tmax"),)  # temperatures that stay in increasing order, each chain (in a fit too)
 
 
 class GrowthParams(NamedTuple):
